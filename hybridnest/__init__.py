@@ -1,0 +1,9 @@
+"""hybridnest: unconstrained 2D irregular nesting (minimum bounding rectangle, free rotation)."""
+
+from .api import solve
+from .errors import InputError
+from .instance import Instance, Item, load_instance
+from .solution import Solution, load_solution
+
+__all__ = ["solve", "load_instance", "load_solution", "Instance", "Item", "Solution", "InputError"]
+__version__ = "0.1.0"

@@ -1,0 +1,58 @@
+"""The library entry point: `from hybridnest import load_instance, solve`."""
+
+from __future__ import annotations
+
+import os
+import tempfile
+import threading
+import time
+from pathlib import Path
+from typing import Callable
+
+from .instance import Instance, load_instance
+from .solution import Solution, load_solution
+
+
+def solve(instance: Instance | str | Path | dict, budget: float = 60.0, seed: int = 0,
+          workers: int | None = None, moves: int | None = None,
+          warm_start: Solution | str | Path | None = None, config=None,
+          out: str | Path | None = None,
+          on_progress: Callable[[float, int], None] | None = None,
+          stop: threading.Event | None = None) -> Solution:
+    """Nest the instance; returns a verified `Solution`.
+
+    budget: wall-clock seconds (ignored when `moves` is given: then each worker makes exactly
+    that many moves and the result is deterministic for seed and worker count). workers:
+    processes (default: all cores). out: anytime JSON (+ .svg) rewritten whenever the best
+    layout improves. on_progress(best_occupancy, moves) is called about twice a second;
+    setting `stop` ends the search within a move and still returns the best layout.
+    """
+    from search.config import SearchConfig
+    from search.workers import Shared, finished_solution, run_parallel
+
+    inst = instance if isinstance(instance, Instance) else load_instance(instance)
+    if isinstance(warm_start, (str, Path)):
+        warm_start = load_solution(inst, warm_start)
+    cfg = config if isinstance(config, SearchConfig) else SearchConfig.from_dict(config or {})
+    workers = max(1, workers or os.cpu_count() or 1)
+    t0 = time.perf_counter()
+    stats = {"budget_s": None if moves is not None else budget, "seed": seed, "workers": workers}
+    with tempfile.TemporaryDirectory(prefix="hybridnest-") as folder:
+        shared = Shared(Path(folder), Path(out) if out else None, share=moves is None)
+        results = run_parallel(inst, seed, workers, None if moves is not None else budget, moves, cfg,
+                               warm_start.layout if warm_start is not None else None, shared, stats,
+                               on_progress, stop)
+    best = max(results, key=lambda r: r.occupancy)  # first worker wins ties: deterministic
+    stats.update(wall_s=round(time.perf_counter() - t0, 3), time_to_best_s=round(best.time_to_best_s, 3),
+                 moves=sum(r.moves for r in results), moves_best_worker=best.moves,
+                 episodes=sum(r.episodes for r in results), nfps_computed=sum(r.nfps for r in results))
+    sol = finished_solution(inst, best.layout, stats)
+    problems = sol.problems()
+    if problems:  # never hand out an invalid layout
+        raise RuntimeError(f"internal error: the search produced an invalid layout: {problems[0]}")
+    if out is not None:
+        from .solution import write_atomic
+
+        write_atomic(out, sol.to_json())
+        write_atomic(Path(out).with_suffix(".svg"), sol.to_svg())
+    return sol

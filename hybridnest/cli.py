@@ -1,0 +1,182 @@
+"""`hybridnest solve | verify`: a thin layer over the library (DESIGN §2 errors: one line, exit 2)."""
+
+from __future__ import annotations
+
+import argparse
+import json
+import re
+import signal
+import sys
+import threading
+import time
+from pathlib import Path
+
+from .errors import InputError
+
+EXIT_INVALID, EXIT_INPUT, EXIT_SIGINT, EXIT_SIGTERM = 1, 2, 130, 143
+
+
+class _Parser(argparse.ArgumentParser):
+    def error(self, message: str):  # one line, exit 2, no usage dump
+        raise InputError(message)
+
+
+def parse_budget(text: str) -> float:
+    """'1h', '10m', '90s', '1h30m' or plain seconds."""
+    t = text.strip().lower()
+    if re.fullmatch(r"\d+(\.\d+)?", t):
+        value = float(t)
+    else:
+        parts = re.fullmatch(r"(?:(\d+(?:\.\d+)?)h)?(?:(\d+(?:\.\d+)?)m)?(?:(\d+(?:\.\d+)?)s)?", t)
+        if not parts or not any(parts.groups()):
+            raise InputError(f"--budget: cannot read {text!r} (use e.g. 90s, 10m, 1h)")
+        h, m, s = (float(g) if g else 0.0 for g in parts.groups())
+        value = 3600 * h + 60 * m + s
+    if value <= 0:
+        raise InputError(f"--budget: must be positive, got {text!r}")
+    return value
+
+
+class Progress:
+    """elapsed/budget, best occupancy and moves/s: a redrawn bar on a terminal, plain lines
+    every few seconds otherwise."""
+
+    def __init__(self, budget: float | None, quiet: bool):
+        self.budget, self.quiet = budget, quiet
+        self.t0 = time.monotonic()
+        self.tty = sys.stderr.isatty()
+        self.last_line = 0.0
+
+    def __call__(self, best: float, moves: int) -> None:
+        if self.quiet:
+            return
+        el = time.monotonic() - self.t0
+        rate = moves / el if el > 0 else 0.0
+        if self.budget:
+            frac = min(el / self.budget, 1.0)
+            bar = "#" * int(24 * frac) + "-" * (24 - int(24 * frac))
+            head = f"[{bar}] {el:6.1f}/{self.budget:.0f}s"
+        else:
+            head = f"{el:6.1f}s"
+        line = f"{head}  best {best:7.3%}  {rate:7.0f} moves/s"
+        if self.tty:
+            sys.stderr.write("\r" + line)
+            sys.stderr.flush()
+        elif el - self.last_line >= 5.0:
+            self.last_line = el
+            print(line, file=sys.stderr, flush=True)
+
+    def close(self) -> None:
+        if self.tty and not self.quiet:
+            sys.stderr.write("\n")
+
+
+def _cmd_solve(args) -> int:
+    from .api import solve
+    from .instance import load_instance
+    from .solution import load_solution
+
+    inst = load_instance(args.instance)
+    warm = load_solution(inst, args.warm_start) if args.warm_start else None
+    config = None
+    if args.config:
+        try:
+            config = json.loads(Path(args.config).read_text())
+        except (OSError, json.JSONDecodeError) as e:
+            raise InputError(f"{args.config}: cannot read the config: {e}") from None
+    budget = parse_budget(args.budget)
+    if args.workers is not None and args.workers < 1:
+        raise InputError("--workers: must be >= 1")
+    if args.moves is not None and args.moves < 0:
+        raise InputError("--moves: must be >= 0")
+    out = Path(args.out) if args.out else Path(f"{inst.name}.solution.json")
+    if out.suffix != ".json":
+        raise InputError(f"--out: {out}: expected a .json file name")
+    out.parent.mkdir(parents=True, exist_ok=True)
+    stop = threading.Event()
+    got = []
+
+    def on_signal(signum, _frame):
+        got.append(signum)
+        stop.set()
+
+    signal.signal(signal.SIGINT, on_signal)
+    signal.signal(signal.SIGTERM, on_signal)
+    progress = Progress(None if args.moves is not None else budget, args.quiet)
+    try:
+        from search.config import SearchConfig
+
+        cfg = SearchConfig.from_dict(config or {})
+    except (TypeError, ValueError) as e:
+        raise InputError(f"{args.config}: {e}") from None
+    sol = solve(inst, budget=budget, seed=args.seed, workers=args.workers, moves=args.moves,
+                warm_start=warm, config=cfg, out=out, on_progress=progress, stop=stop)
+    progress.close()
+    if not args.quiet:
+        print(f"{inst.name}: {sol.width:.6g} x {sol.height:.6g} {inst.units}".rstrip()
+              + f", occupancy {sol.occupancy:.4%}, {sol.stats['moves']} moves in "
+              f"{sol.stats['wall_s']:.1f}s -> {out}", file=sys.stderr)
+    if got:
+        return EXIT_SIGINT if got[0] == signal.SIGINT else EXIT_SIGTERM
+    return 0
+
+
+def _cmd_verify(args) -> int:
+    from .instance import load_instance
+    from .solution import load_solution
+
+    inst = load_instance(args.instance)
+    sol = load_solution(inst, args.solution)
+    raw = json.loads(Path(args.solution).read_text())
+    problems = sol.problems()
+    for key, value in (("width", sol.width), ("height", sol.height), ("occupancy", sol.occupancy)):
+        if key in raw:
+            try:
+                ok = abs(float(raw[key]) - value) <= 1e-6 * max(abs(value), 1e-12) + 1e-6
+            except (TypeError, ValueError):
+                ok = False
+            if not ok:
+                problems.append(f"reported {key} {raw[key]!r} but the placements give {value:.9g}")
+    for p in problems:
+        print(f"{args.solution}: {p}")
+    if problems:
+        return EXIT_INVALID
+    print(f"{args.solution}: valid, {sol.width:.6g} x {sol.height:.6g}, occupancy {sol.occupancy:.4%}")
+    return 0
+
+
+def build_parser() -> argparse.ArgumentParser:
+    p = _Parser(prog="hybridnest", description="Unconstrained 2D irregular nesting.")
+    sub = p.add_subparsers(dest="command", required=True, parser_class=_Parser)
+    s = sub.add_parser("solve", help="nest a kit, writing FILE.json and FILE.svg")
+    s.add_argument("instance")
+    s.add_argument("--budget", default="60s", help="wall-clock budget: 90s, 10m, 1h (default 60s)")
+    s.add_argument("--seed", type=int, default=0)
+    s.add_argument("--workers", type=int, default=None, help="worker processes (default: all cores)")
+    s.add_argument("--out", default=None, help="solution file (default <name>.solution.json)")
+    s.add_argument("--warm-start", default=None, help="a solution JSON to start from")
+    s.add_argument("--moves", type=int, default=None, help="moves per worker: a deterministic run")
+    s.add_argument("--config", default=None, help="search options as JSON (search.config.SearchConfig)")
+    s.add_argument("--quiet", action="store_true")
+    s.set_defaults(run=_cmd_solve)
+    v = sub.add_parser("verify", help="check a solution independently (exit 1 when invalid)")
+    v.add_argument("instance")
+    v.add_argument("solution")
+    v.set_defaults(run=_cmd_verify)
+    return p
+
+
+def main(argv: list[str] | None = None) -> int:
+    try:
+        args = build_parser().parse_args(argv)
+        return args.run(args)
+    except InputError as e:
+        where = getattr(e, "where", "")
+        print(f"hybridnest: error: {where}{e}", file=sys.stderr)
+        return EXIT_INPUT
+    except KeyboardInterrupt:
+        return EXIT_SIGINT
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,23 @@
+"""Named constants of the engine, in one place (DESIGN §4).
+
+Lengths marked "relative" are fractions of the instance's length scale
+(`Instance.length_scale`: the sum of the item diameters plus spacing, an upper bound on any
+layout's extent), so the same numbers serve millimetre PCB kits and ESICUP files alike.
+"""
+
+DEFAULT_ROTATION_BINS = 720  # 0.5 degrees, the seed's resolution
+
+# Clipper works on integers: coordinates are multiplied by CLIPPER_RANGE / length_scale, so every
+# coordinate the engine produces stays below 2**30 and Clipper keeps to its fast 64-bit path.
+CLIPPER_RANGE = 1e8
+
+# Every collision shape is its outline offset outward by this (relative) margin, so placements
+# that touch on a no-fit-polygon boundary still leave the true outlines strictly apart, far
+# above Clipper's rounding (~1e-8 relative). The verifier can then be strict.
+COLLISION_MARGIN = 1e-6
+
+# The verifier accepts a spacing shortfall of at most this (relative) amount: float round-off.
+VERIFY_TOLERANCE = 1e-9
+
+# Occupancy values in reports are rounded to this many decimals.
+OCCUPANCY_DECIMALS = 6

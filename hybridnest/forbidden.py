@@ -1,0 +1,118 @@
+"""The forbidden region F(i, θ) = ∪_{j≠i} NFP(P_j, P_i^θ) and placements on its boundary.
+
+Every point of ∂F places copy i touching others without overlap (seed §CORL, DESIGN §4), holes
+of F included (free pockets). Bounding-box evaluation of a candidate is O(1): the others' box is
+fixed, and along one boundary edge the box area is a product of two piecewise-linear functions
+of the edge parameter whose pieces are monotone or concave, so its minimum over ∂F lies at a
+vertex or where an edge of the moving box lines up with an edge of the others' box. Those
+candidates make `best_placement` exact over the whole boundary.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+import pyclipper
+
+from .geometry import Ring, from_clipper, resample_ring, rotate, to_clipper
+from .instance import Instance
+from .layout import Layout, copy_boxes
+from .nfp_cache import NFPCache
+
+
+def forbidden_boundary(inst: Instance, cache: NFPCache, layout: Layout, c: int, rot: float,
+                       present: np.ndarray | None = None) -> list[Ring]:
+    """Rings of ∂F for copy c at rotation `rot`, against the copies flagged in `present`
+    (default: all others)."""
+    copies = inst.copies
+    others = [j for j in range(len(copies)) if j != c and (present is None or present[j])]
+    rings: list[Ring] = []
+    for j in others:
+        rings += cache.placed(copies[j], float(layout.rotation[j]), layout.translation[j],
+                              copies[c], rot)
+    if len(others) <= 1:
+        return rings
+    pc = pyclipper.Pyclipper()
+    pc.AddPaths([to_clipper(r, cache.scale) for r in rings], pyclipper.PT_SUBJECT, True)
+    return [from_clipper(p, cache.scale) for p in
+            pc.Execute(pyclipper.CT_UNION, pyclipper.PFT_POSITIVE, pyclipper.PFT_POSITIVE)]
+
+
+def sample_boundary(rings: list[Ring], n: int, rng: np.random.Generator) -> np.ndarray:
+    """About n points spread uniformly by arc length over all rings (randomized rounding of
+    each ring's share)."""
+    lengths = np.array([np.hypot(*np.diff(np.vstack([r, r[:1]]), axis=0).T).sum() for r in rings])
+    counts = np.floor(n * lengths / lengths.sum() + rng.random(len(rings))).astype(int)
+    pts = [resample_ring(r, k) for r, k in zip(rings, counts) if k > 0]
+    return np.vstack(pts) if pts else np.empty((0, 2))
+
+
+@dataclass
+class Placement:
+    translation: np.ndarray
+    area: float          # bounding-box area of the layout with the copy placed there
+    gravity: float       # squared distance of the copy's box centre to the others' box centre
+
+
+def _candidates(rings: list[Ring], box: np.ndarray, others: np.ndarray) -> np.ndarray:
+    """Boundary vertices plus the points where the moving box lines up with the others' box."""
+    starts = np.vstack(rings)
+    ends = np.vstack([np.roll(r, -1, axis=0) for r in rings])
+    d = ends - starts
+    extra = []
+    for axis, (lo, hi) in enumerate(((0, 2), (1, 3))):
+        with np.errstate(divide="ignore", invalid="ignore"):
+            for target in (others[lo] - box[lo], others[hi] - box[hi]):
+                s = (target - starts[:, axis]) / d[:, axis]
+                ok = (s > 0) & (s < 1)
+                extra.append(starts[ok] + s[ok, None] * d[ok])
+    return np.vstack([starts, *extra])
+
+
+def evaluate(points: np.ndarray, box: np.ndarray, others: np.ndarray | None):
+    """Layout box area and gravity of placing a copy whose box (at translation 0) is `box` at each
+    of `points`, next to fixed copies whose joint box is `others` (None when alone)."""
+    x0, y0 = points[:, 0] + box[0], points[:, 1] + box[1]
+    x1, y1 = points[:, 0] + box[2], points[:, 1] + box[3]
+    if others is None:
+        return (x1 - x0) * (y1 - y0), np.zeros(len(points))
+    w = np.maximum(x1, others[2]) - np.minimum(x0, others[0])
+    h = np.maximum(y1, others[3]) - np.minimum(y0, others[1])
+    cx, cy = (others[0] + others[2]) / 2, (others[1] + others[3]) / 2
+    g = ((x0 + x1) / 2 - cx) ** 2 + ((y0 + y1) / 2 - cy) ** 2
+    return w * h, g
+
+
+def others_box(inst: Instance, layout: Layout, c: int, present: np.ndarray | None = None):
+    boxes = copy_boxes(inst, layout)
+    keep = np.ones(len(boxes), bool) if present is None else present.copy()
+    keep[c] = False
+    if not keep.any():
+        return None
+    b = boxes[keep]
+    return np.array([b[:, 0].min(), b[:, 1].min(), b[:, 2].max(), b[:, 3].max()])
+
+
+def best_placement(inst: Instance, cache: NFPCache, layout: Layout, c: int, rot: float,
+                   rng: np.random.Generator, present: np.ndarray | None = None,
+                   rings: list[Ring] | None = None) -> Placement | None:
+    """The point of ∂F of least layout box area (ties: nearest the others' centre, then random)."""
+    outline = rotate(inst.items[inst.copies[c]].outline, rot)
+    box = np.array([*outline.min(0), *outline.max(0)])
+    others = others_box(inst, layout, c, present)
+    if others is None:
+        return Placement(np.zeros(2), float((box[2] - box[0]) * (box[3] - box[1])), 0.0)
+    if rings is None:
+        rings = forbidden_boundary(inst, cache, layout, c, rot, present)
+    if not rings:
+        return None
+    pts = _candidates(rings, box, others)
+    area, grav = evaluate(pts, box, others)
+    best = area.min()
+    tied = np.flatnonzero(area <= best * (1 + 1e-9))
+    g = grav[tied]
+    near = tied[g <= g.min() * (1 + 1e-6) + 1e-18]
+    k = int(near[rng.integers(len(near))])
+    return Placement(pts[k].copy(), float(area[k]), float(grav[k]))
+

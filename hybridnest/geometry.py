@@ -1,0 +1,151 @@
+"""Plain polygon geometry on numpy rings.
+
+A ring is a float64 array of shape (n, 2) without the closing point. Outlines are kept
+counter-clockwise and holes clockwise (the orientation Clipper's positive fill rule expects).
+"""
+
+from __future__ import annotations
+
+import math
+
+import numba
+import numpy as np
+import pyclipper
+
+Ring = np.ndarray
+
+
+def signed_area(ring: Ring) -> float:
+    x, y = ring[:, 0], ring[:, 1]
+    return 0.5 * float(np.dot(x, np.roll(y, -1)) - np.dot(y, np.roll(x, -1)))
+
+
+def oriented(ring: Ring, ccw: bool) -> Ring:
+    """The ring in the asked orientation (counter-clockwise when `ccw`)."""
+    return ring if (signed_area(ring) > 0) == ccw else ring[::-1].copy()
+
+
+def rotation_matrix(degrees: float) -> np.ndarray:
+    t = math.radians(degrees)
+    c, s = math.cos(t), math.sin(t)
+    return np.array([[c, -s], [s, c]])
+
+
+def rotate(points: np.ndarray, degrees: float) -> np.ndarray:
+    """Counter-clockwise rotation about the origin (the transform convention of DESIGN §2)."""
+    if degrees == 0.0:
+        return points
+    return points @ rotation_matrix(degrees).T
+
+
+def convex_hull(points: np.ndarray) -> np.ndarray:
+    """Counter-clockwise hull (Andrew's monotone chain), collinear points dropped."""
+    pts = np.unique(points, axis=0)
+    if len(pts) < 3:
+        return pts
+
+    def half(seq):
+        out: list = []
+        for p in seq:
+            while len(out) >= 2 and _cross(out[-2], out[-1], p) <= 0:
+                out.pop()
+            out.append(p)
+        return out
+
+    lower, upper = half(pts), half(pts[::-1])
+    return np.array(lower[:-1] + upper[:-1])
+
+
+def _cross(o, a, b) -> float:
+    return (a[0] - o[0]) * (b[1] - o[1]) - (a[1] - o[1]) * (b[0] - o[0])
+
+
+def diameter(points: np.ndarray) -> float:
+    """Longest distance between two vertices."""
+    hull = convex_hull(points)
+    d = hull[:, None, :] - hull[None, :, :]
+    return float(np.sqrt((d ** 2).sum(-1).max()))
+
+
+def min_area_rect_angle(points: np.ndarray) -> float:
+    """The rotation (degrees, CCW) after which the points' axis-aligned box is smallest.
+
+    Rotating calipers: the minimum-area enclosing rectangle has a side on a hull edge.
+    """
+    hull = convex_hull(points)
+    if len(hull) < 3:
+        return 0.0
+    edges = np.roll(hull, -1, axis=0) - hull
+    angles = np.arctan2(edges[:, 1], edges[:, 0])
+    best, best_angle = math.inf, 0.0
+    for a in np.unique(np.round(np.mod(angles, math.pi / 2), 12)):
+        r = rotate(hull, -math.degrees(a))
+        area = np.ptp(r[:, 0]) * np.ptp(r[:, 1])
+        if area < best - 1e-12 * best:
+            best, best_angle = area, -math.degrees(a)
+    return best_angle
+
+
+def resample_ring(ring: Ring, n: int) -> np.ndarray:
+    """`n` points spaced uniformly by arc length along the closed ring."""
+    closed = np.vstack([ring, ring[:1]])
+    seg = np.hypot(*np.diff(closed, axis=0).T)
+    cum = np.concatenate([[0.0], np.cumsum(seg)])
+    s = np.linspace(0.0, cum[-1], n, endpoint=False)
+    idx = np.clip(np.searchsorted(cum, s, side="right") - 1, 0, len(seg) - 1)
+    t = ((s - cum[idx]) / np.where(seg[idx] > 0, seg[idx], 1.0))[:, None]
+    return closed[idx] * (1 - t) + closed[idx + 1] * t
+
+
+def to_clipper(ring: Ring, scale: float) -> np.ndarray:
+    return np.round(ring * scale).astype(np.int64)
+
+
+def from_clipper(path, scale: float) -> Ring:
+    return np.asarray(path, dtype=np.float64) / scale
+
+
+def offset_polygon(outline: Ring, holes: list[Ring], delta: float, scale: float) -> list[Ring]:
+    """Outline grown and holes shrunk by `delta`, conservatively (mitred corners contain the
+    rounded offset). Returns rings, outlines CCW and holes CW; several outlines can result when
+    holes vanish or split."""
+    if delta <= 0:
+        return [outline, *holes]
+    off = pyclipper.PyclipperOffset(miter_limit=2.0)
+    off.AddPaths([to_clipper(r, scale) for r in [outline, *holes]],
+                 pyclipper.JT_MITER, pyclipper.ET_CLOSEDPOLYGON)
+    return [from_clipper(p, scale) for p in off.Execute(delta * scale)]
+
+
+@numba.njit(cache=True)
+def _segments_cross(ax, ay, bx, by, cx, cy, dx, dy) -> bool:
+    """Proper or touching intersection of segments ab and cd."""
+    d1 = (dx - cx) * (ay - cy) - (dy - cy) * (ax - cx)
+    d2 = (dx - cx) * (by - cy) - (dy - cy) * (bx - cx)
+    d3 = (bx - ax) * (cy - ay) - (by - ay) * (cx - ax)
+    d4 = (bx - ax) * (dy - ay) - (by - ay) * (dx - ax)
+    if ((d1 > 0 and d2 < 0) or (d1 < 0 and d2 > 0)) and ((d3 > 0 and d4 < 0) or (d3 < 0 and d4 > 0)):
+        return True
+    return False
+
+
+@numba.njit(cache=True)
+def _first_self_crossing(ring):
+    n = ring.shape[0]
+    for i in range(n):
+        ax, ay = ring[i, 0], ring[i, 1]
+        bx, by = ring[(i + 1) % n, 0], ring[(i + 1) % n, 1]
+        for j in range(i + 2, n):
+            if i == 0 and j == n - 1:
+                continue
+            cx, cy = ring[j, 0], ring[j, 1]
+            dx, dy = ring[(j + 1) % n, 0], ring[(j + 1) % n, 1]
+            if _segments_cross(ax, ay, bx, by, cx, cy, dx, dy):
+                return i, j
+    return -1, -1
+
+
+def self_crossing(ring: Ring) -> tuple[int, int] | None:
+    """Indices (i, j) of two edges (edge k runs from vertex k to k+1) that properly cross, or None."""
+    i, j = _first_self_crossing(np.ascontiguousarray(ring, dtype=np.float64))
+    return None if i < 0 else (int(i), int(j))

@@ -1,0 +1,256 @@
+"""The problem: items (outline, holes, quantity, allowed rotations), spacing, rotation grid.
+
+Reads the native instance JSON and the jagua-rs / sparrow / ESICUP JSON (DESIGN §2). Every
+problem with the input raises `InputError` with a message naming the item and the place.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import shapely
+
+from .constants import DEFAULT_ROTATION_BINS
+from .errors import InputError
+from .geometry import Ring, diameter, oriented, self_crossing, signed_area
+
+NATIVE_KEYS = {"name", "units", "spacing", "rotation_bins", "items", "panel", "margin", "strip_height"}
+NATIVE_ITEM_KEYS = {"id", "outline", "holes", "quantity", "rotations"}
+JAGUA_KEYS = {"name", "items", "strip_height", "bin"}
+JAGUA_ITEM_KEYS = {"id", "shape", "demand", "allowed_orientations", "dxf", "value", "base_quality", "min_quality"}
+
+
+@dataclass(frozen=True)
+class Item:
+    id: str
+    outline: Ring                      # CCW, no closing point
+    holes: tuple[Ring, ...] = ()       # CW
+    quantity: int = 1
+    rotations: tuple[float, ...] | None = None   # None: free, on the instance's rotation grid
+
+    @property
+    def area(self) -> float:
+        return signed_area(self.outline) + sum(signed_area(h) for h in self.holes)
+
+    @property
+    def rings(self) -> list[Ring]:
+        return [self.outline, *self.holes]
+
+
+@dataclass(frozen=True)
+class Instance:
+    name: str
+    items: tuple[Item, ...]
+    spacing: float = 0.0
+    rotation_bins: int = DEFAULT_ROTATION_BINS
+    units: str = ""
+    source: str = field(default="", compare=False)
+
+    @property
+    def copies(self) -> list[int]:
+        """The item index of every copy to place, in order."""
+        return [k for k, it in enumerate(self.items) for _ in range(it.quantity)]
+
+    @property
+    def total_area(self) -> float:
+        return sum(it.area * it.quantity for it in self.items)
+
+    @property
+    def length_scale(self) -> float:
+        """An upper bound on any sensible layout's extent: the sum of copy diameters + spacing."""
+        return sum((diameter(it.outline) + self.spacing) * it.quantity for it in self.items)
+
+    def allowed_rotations(self, k: int) -> np.ndarray:
+        """Absolute angles (degrees) item k may take."""
+        rot = self.items[k].rotations
+        if rot is None:
+            return np.arange(self.rotation_bins) * (360.0 / self.rotation_bins)
+        return np.asarray(rot, dtype=np.float64)
+
+    def free_rotation(self) -> bool:
+        return all(it.rotations is None for it in self.items)
+
+
+def _fail(where: str, what: str) -> None:
+    raise InputError(f"{where}: {what}")
+
+
+def _number(value: Any, where: str) -> float:
+    if isinstance(value, bool) or not isinstance(value, (int, float)):
+        _fail(where, f"expected a number, got {json.dumps(value)[:40]}")
+    if not math.isfinite(value):
+        _fail(where, f"{value} is not a finite number")
+    return float(value)
+
+
+def parse_ring(data: Any, where: str) -> Ring:
+    """A validated ring: finite, closing point and repeated points dropped, >= 3 distinct points,
+    non-zero area, no self-crossing."""
+    if not isinstance(data, list):
+        _fail(where, "expected a list of [x, y] points")
+    pts = []
+    for v, p in enumerate(data):
+        if not isinstance(p, (list, tuple)) or len(p) != 2:
+            _fail(f"{where} point {v}", f"expected [x, y], got {json.dumps(p)[:40]}")
+        pts.append((_number(p[0], f"{where} point {v} x"), _number(p[1], f"{where} point {v} y")))
+    ring = np.array(pts, dtype=np.float64).reshape(-1, 2)
+    if len(ring) and np.array_equal(ring[0], ring[-1]):
+        ring = ring[:-1]
+    if len(ring):
+        keep = np.any(ring != np.roll(ring, 1, axis=0), axis=1)
+        keep[0] = True
+        ring = ring[keep]
+    if len(np.unique(ring, axis=0)) < 3:
+        _fail(where, f"needs at least 3 distinct points, has {len(np.unique(ring, axis=0))}")
+    scale = float(np.abs(ring).max()) or 1.0
+    if abs(signed_area(ring)) <= 1e-12 * scale * scale:
+        _fail(where, "has zero area")
+    crossing = self_crossing(ring)
+    if crossing is not None:
+        i, j = crossing
+        _fail(where, f"self-intersects: edge {i} {ring[i].tolist()}->{ring[(i + 1) % len(ring)].tolist()} "
+                     f"crosses edge {j} {ring[j].tolist()}->{ring[(j + 1) % len(ring)].tolist()}")
+    return ring
+
+
+def _check_holes(outline: Ring, holes: list[Ring], where: str) -> None:
+    outer = shapely.Polygon(outline)
+    polys = [shapely.Polygon(h) for h in holes]
+    for h, poly in enumerate(polys):
+        if not outer.contains(poly):
+            _fail(f"{where} hole {h}", "is not inside the outline")
+        for g in range(h):
+            if poly.intersection(polys[g]).area > 0:
+                _fail(f"{where} hole {h}", f"overlaps hole {g}")
+
+
+def _rotations(value: Any, where: str) -> tuple[float, ...] | None:
+    if value is None:
+        return None
+    if not isinstance(value, list) or not value:
+        _fail(where, "expected null (free rotation) or a non-empty list of angles in degrees")
+    return tuple(sorted({_number(a, f"{where}[{k}]") % 360.0 for k, a in enumerate(value)}))
+
+
+def _quantity(value: Any, where: str) -> int:
+    if isinstance(value, bool) or not isinstance(value, int) or value < 1:
+        _fail(where, f"expected a whole number >= 1, got {json.dumps(value)[:40]}")
+    return value
+
+
+def _item(item_id: str, outline: Any, holes: Any, quantity: int, rotations, where: str) -> Item:
+    ring = oriented(parse_ring(outline, f"{where} outline"), ccw=True)
+    if not isinstance(holes, list):
+        _fail(f"{where} holes", "expected a list of rings")
+    hole_rings = [oriented(parse_ring(h, f"{where} hole {k}"), ccw=False) for k, h in enumerate(holes)]
+    _check_holes(ring, hole_rings, where)
+    return Item(item_id, ring, tuple(hole_rings), quantity, rotations)
+
+
+def _unknown(d: dict, allowed: set, where: str) -> None:
+    extra = sorted(set(d) - allowed)
+    if extra:
+        _fail(where, f"unknown field {extra[0]!r} (allowed: {', '.join(sorted(allowed))})")
+
+
+def _parse_native(d: dict) -> Instance:
+    _unknown(d, NATIVE_KEYS, "instance")
+    items = []
+    for k, it in enumerate(d["items"]):
+        where = f"item {k}"
+        if not isinstance(it, dict):
+            _fail(where, "expected an object")
+        _unknown(it, NATIVE_ITEM_KEYS, where)
+        if "outline" not in it:
+            _fail(where, "missing field 'outline'")
+        item_id = str(it.get("id", k))
+        where = f"item {item_id!r}"
+        items.append(_item(item_id, it["outline"], it.get("holes") or [],
+                           _quantity(it.get("quantity", 1), f"{where} quantity"),
+                           _rotations(it.get("rotations"), f"{where} rotations"), where))
+    spacing = _number(d.get("spacing", 0.0), "spacing")
+    if spacing < 0:
+        _fail("spacing", f"must be >= 0, got {spacing}")
+    bins = d.get("rotation_bins", DEFAULT_ROTATION_BINS)
+    if isinstance(bins, bool) or not isinstance(bins, int) or bins < 1:
+        _fail("rotation_bins", f"expected a whole number >= 1, got {json.dumps(bins)[:40]}")
+    return Instance(str(d.get("name", "instance")), tuple(items), spacing, bins, str(d.get("units", "")))
+
+
+def _parse_jagua(d: dict) -> Instance:
+    _unknown(d, JAGUA_KEYS, "instance")
+    items = []
+    for k, it in enumerate(d["items"]):
+        where = f"item {k}"
+        if not isinstance(it, dict):
+            _fail(where, "expected an object")
+        _unknown(it, JAGUA_ITEM_KEYS, where)
+        item_id = str(it.get("id", k))
+        where = f"item {item_id!r}"
+        shape = it.get("shape")
+        if not isinstance(shape, dict) or "data" not in shape:
+            _fail(f"{where} shape", "expected {\"type\": ..., \"data\": ...}")
+        kind, data = shape.get("type"), shape["data"]
+        if kind == "simple_polygon":
+            outline, holes = data, []
+        elif kind == "polygon" and isinstance(data, dict) and "outer" in data:
+            outline, holes = data["outer"], data.get("inner") or []
+        else:
+            _fail(f"{where} shape", f"unsupported shape type {kind!r} (simple_polygon or polygon)")
+        orient = it.get("allowed_orientations")
+        items.append(_item(item_id, outline, holes,
+                           _quantity(it.get("demand", 1), f"{where} demand"),
+                           _rotations(orient if orient != [] else [0.0], f"{where} allowed_orientations"),
+                           where))
+    return Instance(str(d.get("name", "instance")), tuple(items))
+
+
+def instance_from_dict(d: Any, source: str = "") -> Instance:
+    if not isinstance(d, dict):
+        _fail("instance", "expected a JSON object")
+    if "items" not in d:
+        _fail("instance", "missing field 'items'")
+    if not isinstance(d["items"], list) or not d["items"]:
+        _fail("items", "expected a non-empty list")
+    jagua = any(isinstance(it, dict) and "shape" in it for it in d["items"])
+    inst = _parse_jagua(d) if jagua else _parse_native(d)
+    ids = [it.id for it in inst.items]
+    dup = next((i for i in ids if ids.count(i) > 1), None)
+    if dup is not None:
+        _fail(f"item {dup!r}", "id is used twice")
+    return Instance(inst.name, inst.items, inst.spacing, inst.rotation_bins, inst.units, source)
+
+
+def load_instance(path: str | Path | dict) -> Instance:
+    """An instance from a JSON file (native or jagua-rs/ESICUP), or from an already-parsed dict.
+    Errors carry the file name: `FILE: item 'x' outline: ...`."""
+    if isinstance(path, dict):
+        return instance_from_dict(path)
+    path = Path(path)
+    try:
+        text = path.read_text()
+    except OSError as e:
+        raise InputError(f"{path}: cannot read: {e.strerror or e}") from None
+    try:
+        d = json.loads(text)
+    except json.JSONDecodeError as e:
+        raise InputError(f"{path}: invalid JSON at line {e.lineno} column {e.colno}: {e.msg}") from None
+    try:
+        return instance_from_dict(d, str(path))
+    except InputError as e:
+        raise InputError(f"{path}: {e}") from None
+
+
+def instance_to_dict(inst: Instance) -> dict:
+    """The native JSON form (outlines as stored: CCW, holes CW)."""
+    return {"name": inst.name, "units": inst.units, "spacing": inst.spacing,
+            "rotation_bins": inst.rotation_bins,
+            "items": [{"id": it.id, "outline": it.outline.tolist(),
+                       "holes": [h.tolist() for h in it.holes], "quantity": it.quantity,
+                       "rotations": None if it.rotations is None else list(it.rotations)}
+                      for it in inst.items]}

@@ -1,0 +1,79 @@
+"""A layout: one pose (rotation in degrees, translation) per copy of the instance."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from .geometry import min_area_rect_angle, rotate, rotation_matrix
+from .instance import Instance
+
+
+@dataclass
+class Layout:
+    rotation: np.ndarray      # (n,) degrees, CCW about the input origin
+    translation: np.ndarray   # (n, 2), applied after the rotation
+
+    def copy(self) -> "Layout":
+        return Layout(self.rotation.copy(), self.translation.copy())
+
+    def key(self) -> bytes:
+        return np.round(np.concatenate([self.rotation, self.translation.ravel()]), 9).tobytes()
+
+
+def placed_rings(inst: Instance, layout: Layout, c: int) -> list[np.ndarray]:
+    """The rings of copy c as placed (true outline, not the collision shape)."""
+    it = inst.items[inst.copies[c]]
+    return [rotate(r, float(layout.rotation[c])) + layout.translation[c] for r in it.rings]
+
+
+def copy_boxes(inst: Instance, layout: Layout) -> np.ndarray:
+    """(n, 4) boxes [xmin, ymin, xmax, ymax] of the placed outlines."""
+    out = np.empty((len(layout.rotation), 4))
+    for c, k in enumerate(inst.copies):
+        r = rotate(inst.items[k].outline, float(layout.rotation[c])) + layout.translation[c]
+        out[c] = (*r.min(0), *r.max(0))
+    return out
+
+
+def bounding_box(inst: Instance, layout: Layout) -> np.ndarray:
+    b = copy_boxes(inst, layout)
+    return np.array([b[:, 0].min(), b[:, 1].min(), b[:, 2].max(), b[:, 3].max()])
+
+
+def occupancy(inst: Instance, layout: Layout) -> float:
+    x0, y0, x1, y1 = bounding_box(inst, layout)
+    return inst.total_area / max((x1 - x0) * (y1 - y0), 1e-300)
+
+
+def rotated_whole(inst: Instance, layout: Layout, degrees: float) -> Layout:
+    """The layout turned as a rigid body about the origin."""
+    m = rotation_matrix(degrees)
+    return Layout((layout.rotation + degrees) % 360.0, layout.translation @ m.T)
+
+
+def best_whole_rotation(inst: Instance, layout: Layout) -> Layout:
+    """Turn the whole layout to (near) its minimum-area enclosing rectangle (rotating calipers on
+    the hull of all outlines), snapped to the rotation grid, when every item rotates freely.
+    Returns the input when no grid angle improves it."""
+    if not inst.free_rotation():
+        return layout
+    pts = np.vstack([placed_rings(inst, layout, c)[0] for c in range(len(layout.rotation))])
+    step = 360.0 / inst.rotation_bins
+    target = min_area_rect_angle(pts)
+    best, best_occ = layout, occupancy(inst, layout)
+    for quarter in (0.0, 90.0, 180.0, 270.0):
+        base = round((target + quarter) / step) * step
+        for d in (-step, 0.0, step):
+            cand = rotated_whole(inst, layout, base + d)
+            occ = occupancy(inst, cand)
+            if occ > best_occ * (1 + 1e-12):
+                best, best_occ = cand, occ
+    return best
+
+
+def normalized(inst: Instance, layout: Layout) -> Layout:
+    """The same layout translated so its bounding box starts at (0, 0)."""
+    x0, y0, _, _ = bounding_box(inst, layout)
+    return Layout(layout.rotation.copy(), layout.translation - np.array([x0, y0]))

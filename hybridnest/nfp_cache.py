@@ -1,0 +1,60 @@
+"""Collision shapes of an instance's items and their no-fit polygons, cached by relative rotation.
+
+NFP(R_a A, R_b B) = R_a · NFP(A, R_{b−a} B), so a pair needs one NFP per relative angle (at most
+`rotation_bins` of them), and NFP(B, R_{−d} A) = −R_{−d} NFP(A, R_d B) halves that again
+(DESIGN §4). Collision shapes are the outlines grown by half the spacing plus the collision
+margin, so touching collision shapes keep the true outlines `spacing` apart.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from .constants import CLIPPER_RANGE, COLLISION_MARGIN
+from .geometry import Ring, offset_polygon, rotate, signed_area
+from .instance import Instance
+from .nfp import Shape, no_fit_polygon
+
+
+def collision_rings(inst: Instance, k: int, scale: float) -> list[Ring]:
+    it = inst.items[k]
+    grow = inst.spacing / 2 + COLLISION_MARGIN * inst.length_scale
+    rings = offset_polygon(it.outline, list(it.holes), grow, scale)
+    outer = max(rings, key=signed_area)
+    return [outer] + [r for r in rings if signed_area(r) < 0]
+
+
+def _angle_key(degrees: float) -> float:
+    return round(degrees % 360.0, 9) % 360.0
+
+
+class NFPCache:
+    def __init__(self, inst: Instance):
+        self.scale = CLIPPER_RANGE / inst.length_scale
+        self.shapes = [Shape(collision_rings(inst, k, self.scale)) for k in range(len(inst.items))]
+        self._store: dict[tuple[int, int, float], list[Ring]] = {}
+        self.computed = 0
+
+    def __len__(self) -> int:
+        return len(self._store)
+
+    def has(self, a: int, b: int, rel: float) -> bool:
+        if a <= b:
+            return (a, b, _angle_key(rel)) in self._store
+        return (b, a, _angle_key(-rel)) in self._store
+
+    def get(self, a: int, b: int, rel: float) -> list[Ring]:
+        """NFP(A, R_rel B) in A's frame (A at rotation 0, translation 0)."""
+        if a > b:
+            return [-rotate(r, rel) for r in self.get(b, a, -rel)]
+        key = (a, b, _angle_key(rel))
+        hit = self._store.get(key)
+        if hit is None:
+            hit = no_fit_polygon(self.shapes[a], self.shapes[b].rotated(key[2]), self.scale)
+            self._store[key] = hit
+            self.computed += 1
+        return hit
+
+    def placed(self, a: int, rot_a: float, pos_a: np.ndarray, b: int, rot_b: float) -> list[Ring]:
+        """NFP of item a placed at (rot_a, pos_a) for item b moving at rotation rot_b."""
+        return [rotate(r, rot_a) + pos_a for r in self.get(a, b, rot_b - rot_a)]

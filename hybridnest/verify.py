@@ -1,0 +1,122 @@
+"""Independent verification of a layout: exact segment tests on the TRUE outlines (not the
+collision shapes the search used), containment, spacing, copies and reported numbers.
+
+A pair of copies overlaps when two of their edges properly cross or a vertex of one lies
+strictly inside the other's material (inside its outline, outside its holes). Touching is
+allowed. With spacing s > 0 every pair must also keep a distance >= s - tolerance, where the
+tolerance is VERIFY_TOLERANCE times the instance's length scale.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numba
+import numpy as np
+
+from .constants import VERIFY_TOLERANCE
+from .geometry import _segments_cross
+from .instance import Instance
+from .layout import Layout, copy_boxes, placed_rings
+
+
+@numba.njit(cache=True)
+def _point_segment_d2(px, py, ax, ay, bx, by):
+    dx, dy = bx - ax, by - ay
+    L = dx * dx + dy * dy
+    t = 0.0 if L == 0 else max(0.0, min(1.0, ((px - ax) * dx + (py - ay) * dy) / L))
+    ex, ey = ax + t * dx - px, ay + t * dy - py
+    return ex * ex + ey * ey
+
+
+@numba.njit(cache=True)
+def _rings_min_d2(a, b, stop_below):
+    """Squared distance between two rings' boundaries; -1 when they properly cross."""
+    best = math.inf
+    n, m = a.shape[0], b.shape[0]
+    for i in range(n):
+        ax, ay, bx, by = a[i, 0], a[i, 1], a[(i + 1) % n, 0], a[(i + 1) % n, 1]
+        for j in range(m):
+            cx, cy, dx, dy = b[j, 0], b[j, 1], b[(j + 1) % m, 0], b[(j + 1) % m, 1]
+            if _segments_cross(ax, ay, bx, by, cx, cy, dx, dy):
+                return -1.0
+            d = min(_point_segment_d2(ax, ay, cx, cy, dx, dy), _point_segment_d2(bx, by, cx, cy, dx, dy),
+                    _point_segment_d2(cx, cy, ax, ay, bx, by), _point_segment_d2(dx, dy, ax, ay, bx, by))
+            if d < best:
+                best = d
+                if best < stop_below:
+                    return best
+    return best
+
+
+@numba.njit(cache=True)
+def _inside(px, py, ring):
+    """Strictly inside (ray casting; a point on the boundary counts as outside)."""
+    n = ring.shape[0]
+    inside = False
+    for i in range(n):
+        ax, ay, bx, by = ring[i, 0], ring[i, 1], ring[(i + 1) % n, 0], ring[(i + 1) % n, 1]
+        if _point_segment_d2(px, py, ax, ay, bx, by) == 0.0:
+            return False
+        if (ay > py) != (by > py):
+            x = ax + (py - ay) * (bx - ax) / (by - ay)
+            if x > px:
+                inside = not inside
+    return inside
+
+
+def _any_in_material(points: np.ndarray, rings: list[np.ndarray]) -> bool:
+    for p in points:
+        if _inside(p[0], p[1], rings[0]) and not any(_inside(p[0], p[1], h) for h in rings[1:]):
+            return True
+    return False
+
+
+def _probes(ring: np.ndarray, eps: float) -> np.ndarray:
+    """The vertices, and points just inside the ring at each edge midpoint: with no crossing
+    edges, a pair overlaps exactly when one of these lies inside the other's material (even
+    for identical outlines stacked on each other, whose vertices all sit on the boundary)."""
+    d = np.roll(ring, -1, axis=0) - ring
+    inward = np.column_stack([-d[:, 1], d[:, 0]]) / np.maximum(np.hypot(d[:, 0], d[:, 1]), 1e-300)[:, None]
+    return np.vstack([ring, ring + d / 2 + eps * inward])  # ring is CCW: left is inside
+
+
+def pair_problem(a: list[np.ndarray], b: list[np.ndarray], spacing: float, tol: float) -> str | None:
+    """What is wrong between two placed copies (lists of rings), or None."""
+    need = max(spacing - tol, 0.0) ** 2
+    for ra in a:
+        for rb in b:
+            d2 = _rings_min_d2(ra, rb, need)
+            if d2 < 0:
+                return "outlines cross"
+            if spacing > 0 and d2 < need:
+                return f"closer than the spacing ({math.sqrt(d2):.6g} < {spacing:g})"
+    if _any_in_material(_probes(b[0], tol), a) or _any_in_material(_probes(a[0], tol), b):
+        return "one overlaps the inside of the other"
+    return None
+
+
+def layout_problems(inst: Instance, layout: Layout) -> list[str]:
+    """Every overlap or spacing breach between copies, as readable lines (empty: valid)."""
+    tol = VERIFY_TOLERANCE * inst.length_scale
+    boxes = copy_boxes(inst, layout)
+    rings = [placed_rings(inst, layout, c) for c in range(len(boxes))]
+    names = [f"{inst.items[k].id}#{n}" for k, n in _copy_numbers(inst)]
+    out = []
+    reach = inst.spacing
+    for i in range(len(boxes)):
+        for j in range(i + 1, len(boxes)):
+            if (boxes[i, 0] > boxes[j, 2] + reach or boxes[j, 0] > boxes[i, 2] + reach or
+                    boxes[i, 1] > boxes[j, 3] + reach or boxes[j, 1] > boxes[i, 3] + reach):
+                continue
+            why = pair_problem(rings[i], rings[j], inst.spacing, tol)
+            if why:
+                out.append(f"{names[i]} and {names[j]}: {why}")
+    return out
+
+
+def _copy_numbers(inst: Instance):
+    seen: dict[int, int] = {}
+    for k in inst.copies:
+        seen[k] = seen.get(k, 0) + 1
+        yield k, seen[k]

@@ -1,0 +1,1 @@
+"""The search driver: population search over layouts with proposals, elites and workers."""

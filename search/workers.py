@@ -1,0 +1,172 @@
+"""Parallel search: independent seeds in joblib worker processes that share elites and write the
+anytime best through a shared folder (DESIGN §6).
+
+Each worker periodically (SearchConfig.share_every_s) writes its best elites and status to the
+folder and reads the others' elites into its own buffer; whenever it holds the best layout any
+worker has found, it writes the output files under a file lock, verified and atomic. A stop file
+(or SIGINT in the worker) ends every worker within a move. Runs with a fixed move count share
+nothing, so they are deterministic for a seed and a worker count.
+"""
+
+from __future__ import annotations
+
+import fcntl
+import os
+import pickle
+import signal
+import threading
+import time
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Callable
+
+from hybridnest.instance import Instance
+from hybridnest.layout import Layout, best_whole_rotation
+from hybridnest.solution import Solution, make_solution, write_atomic
+
+from .config import SearchConfig
+from .driver import Hooks, WorkerResult, run_worker
+
+STOP_POLL_S = 0.2
+
+
+@dataclass
+class Shared:
+    folder: Path
+    out_json: Path | None       # anytime file (and its .svg) or None
+    share: bool                 # exchange elites (off for deterministic runs)
+
+    @property
+    def stop_file(self) -> Path:
+        return self.folder / "stop"
+
+    def status_files(self):
+        return sorted(self.folder.glob("status_*.pkl"))
+
+
+def finished_solution(inst: Instance, layout: Layout, stats: dict) -> Solution:
+    """The layout turned to its best whole rotation and moved to the origin."""
+    return make_solution(inst, best_whole_rotation(inst, layout), stats)
+
+
+def offer_anytime(shared: Shared, inst: Instance, res: WorkerResult, stats: dict) -> bool:
+    """Write `res` to the anytime file if it beats what is there; verified, atomic, locked."""
+    if shared.out_json is None:
+        return False
+    with open(shared.folder / "anytime.lock", "a+") as lock:
+        fcntl.flock(lock, fcntl.LOCK_EX)
+        marker = shared.folder / "anytime.best"
+        have = float(marker.read_text()) if marker.exists() else -1.0
+        sol = finished_solution(inst, res.layout, stats)
+        if sol.occupancy <= have or sol.problems():
+            return False
+        write_atomic(shared.out_json, sol.to_json())
+        write_atomic(shared.out_json.with_suffix(".svg"), sol.to_svg())
+        marker.write_text(repr(sol.occupancy))
+        return True
+
+
+def _read_pickle(path: Path):
+    try:
+        return pickle.loads(path.read_bytes())
+    except (OSError, EOFError, pickle.UnpicklingError):
+        return None
+
+
+def worker_main(inst: Instance, seed: int, worker: int, budget_s: float | None, moves: int | None,
+                cfg: SearchConfig, warm: Layout | None, shared: Shared, stats: dict,
+                stop: threading.Event | None = None) -> WorkerResult:
+    """One worker. In a child process (no `stop` given) SIGINT ends it gracefully; in the
+    calling process the caller owns the signals and sets `stop`."""
+    if stop is None:
+        stop = threading.Event()
+        signal.signal(signal.SIGINT, lambda *_: stop.set())
+    last_poll = [0.0]
+    written = [0.0]
+
+    def should_stop() -> bool:
+        now = time.monotonic()
+        if now - last_poll[0] > STOP_POLL_S:
+            last_poll[0] = now
+            if shared.stop_file.exists():
+                stop.set()
+        return stop.is_set()
+
+    def on_tick(res: WorkerResult) -> list:
+        write_atomic_bytes(shared.folder / f"status_{worker}.pkl",
+                           pickle.dumps({"occupancy": res.occupancy, "moves": res.moves,
+                                         "wall_s": res.wall_s, "elites": res.elites if shared.share else []}))
+        if res.occupancy > written[0]:
+            offer_anytime(shared, inst, res, {**stats, "moves": res.moves, "wall_s": res.wall_s})
+            written[0] = res.occupancy
+        if not shared.share:
+            return []
+        incoming = []
+        for f in shared.status_files():
+            if f.name != f"status_{worker}.pkl":
+                d = _read_pickle(f)
+                incoming += d["elites"] if d else []
+        return incoming
+
+    return run_worker(inst, seed, worker, budget_s, moves, cfg, warm, Hooks(should_stop, on_tick))
+
+
+def write_atomic_bytes(path: Path, data: bytes) -> None:
+    tmp = path.with_name(f".{path.name}.{os.getpid()}.tmp")
+    tmp.write_bytes(data)
+    os.replace(tmp, path)
+
+
+def progress_of(shared: Shared) -> tuple[float, int]:
+    """Best occupancy and total moves reported so far by all workers."""
+    best, moves = 0.0, 0
+    for f in shared.status_files():
+        d = _read_pickle(f)
+        if d:
+            best, moves = max(best, d["occupancy"]), moves + d["moves"]
+    return best, moves
+
+
+def run_parallel(inst: Instance, seed: int, workers: int, budget_s: float | None, moves: int | None,
+                 cfg: SearchConfig, warm: Layout | None, shared: Shared, stats: dict,
+                 on_progress: Callable[[float, int], None] | None = None,
+                 stop: threading.Event | None = None) -> list[WorkerResult]:
+    """All workers to completion; the calling thread reports progress meanwhile and turns
+    `stop` into the stop file the workers poll."""
+    stop = stop or threading.Event()
+    args = [(inst, seed, w, budget_s, moves, cfg, warm, shared, stats) for w in range(workers)]
+    if workers == 1:
+        done = threading.Event()
+        ticker = threading.Thread(target=_watch, args=(shared, stop, on_progress, done.is_set), daemon=True)
+        ticker.start()
+        try:
+            return [worker_main(*args[0], stop=stop)]
+        finally:
+            done.set()
+            ticker.join()
+    from joblib import Parallel, delayed
+
+    results: list = []
+    failure: list = []
+
+    def go():
+        try:
+            results.extend(Parallel(n_jobs=workers, backend="loky")(delayed(worker_main)(*a) for a in args))
+        except BaseException as e:  # surfaced in the calling thread
+            failure.append(e)
+
+    t = threading.Thread(target=go, daemon=True)
+    t.start()
+    _watch(shared, stop, on_progress, lambda: not t.is_alive())
+    if failure:
+        raise failure[0]
+    return results
+
+
+def _watch(shared: Shared, stop: threading.Event, on_progress, finished: Callable[[], bool]) -> None:
+    while not finished():
+        time.sleep(0.25)
+        if stop.is_set() and not shared.stop_file.exists():
+            shared.stop_file.touch()
+        if on_progress is not None and not finished():
+            on_progress(*progress_of(shared))
