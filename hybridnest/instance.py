@@ -107,14 +107,14 @@ def parse_ring(data: Any, where: str) -> Ring:
         ring = ring[keep]
     if len(np.unique(ring, axis=0)) < 3:
         _fail(where, f"needs at least 3 distinct points, has {len(np.unique(ring, axis=0))}")
-    scale = float(np.abs(ring).max()) or 1.0
-    if abs(signed_area(ring)) <= 1e-12 * scale * scale:
-        _fail(where, "has zero area")
     crossing = self_crossing(ring)
     if crossing is not None:
         i, j = crossing
         _fail(where, f"self-intersects: edge {i} {ring[i].tolist()}->{ring[(i + 1) % len(ring)].tolist()} "
                      f"crosses edge {j} {ring[j].tolist()}->{ring[(j + 1) % len(ring)].tolist()}")
+    scale = float(np.abs(ring).max()) or 1.0
+    if abs(signed_area(ring)) <= 1e-12 * scale * scale:
+        _fail(where, "has zero area")
     return ring
 
 

@@ -1,0 +1,31 @@
+import json
+import math
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+ROOT = Path(__file__).resolve().parent.parent
+EXAMPLES = ROOT / "examples"
+
+
+def star(n: int, seed: int, scale: float = 10.0) -> np.ndarray:
+    """A random simple, usually non-convex polygon (vertices by angle about the origin), CCW."""
+    rng = np.random.default_rng(seed)
+    angles = np.sort(rng.uniform(0, 2 * math.pi, n))
+    angles += np.linspace(0, 1e-3, n)  # strictly increasing
+    radii = rng.uniform(0.35, 1.0, n) * scale
+    from hybridnest.geometry import oriented
+
+    return oriented(np.column_stack([radii * np.cos(angles), radii * np.sin(angles)]), ccw=True)
+
+
+@pytest.fixture
+def small_kit(tmp_path) -> Path:
+    d = {"name": "small", "units": "mm", "items": [
+        {"id": "a", "outline": [[0, 0], [40, 0], [40, 25], [0, 25]]},
+        {"id": "l", "outline": [[0, 0], [30, 0], [30, 10], [10, 10], [10, 30], [0, 30]], "quantity": 2},
+        {"id": "t", "outline": [[0, 0], [35, 0], [0, 20]]}]}
+    p = tmp_path / "small.json"
+    p.write_text(json.dumps(d))
+    return p

@@ -1,0 +1,96 @@
+"""Instance and solution I/O: both JSON dialects, round trips, one test per bad-input class."""
+
+import json
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+
+from hybridnest import InputError, load_instance
+from hybridnest.instance import instance_to_dict
+from hybridnest.layout import Layout
+from hybridnest.solution import make_solution, solution_from_dict
+
+from conftest import EXAMPLES
+
+SQ = [[0, 0], [10, 0], [10, 10], [0, 10]]
+
+
+def test_native_round_trip():
+    inst = load_instance(EXAMPLES / "holes.json")
+    again = load_instance(instance_to_dict(inst))
+    assert [it.id for it in again.items] == [it.id for it in inst.items]
+    assert all(np.allclose(a.outline, b.outline) for a, b in zip(inst.items, again.items))
+    assert again.items[0].holes and again.total_area == pytest.approx(inst.total_area)
+
+
+def test_jagua_format_with_holes_and_orientations():
+    d = {"name": "j", "strip_height": 10, "items": [
+        {"id": 0, "demand": 2, "allowed_orientations": [0, 180], "shape": {"type": "simple_polygon", "data": SQ}},
+        {"id": 1, "demand": 1, "shape": {"type": "polygon", "data": {
+            "outer": [[0, 0], [30, 0], [30, 30], [0, 30]], "inner": [[[10, 10], [20, 10], [20, 20], [10, 20]]]}}}]}
+    inst = load_instance(d)
+    assert inst.copies == [0, 0, 1]
+    assert inst.items[0].rotations == (0.0, 180.0)
+    assert inst.items[1].rotations is None and len(inst.items[1].holes) == 1
+    assert inst.items[1].area == pytest.approx(800.0)
+
+
+def test_orientation_and_closing_point_normalised():
+    inst = load_instance({"items": [{"outline": SQ[::-1] + [SQ[-1]]}]})
+    assert inst.items[0].area == pytest.approx(100.0) and len(inst.items[0].outline) == 4
+
+
+def test_solution_round_trip():
+    inst = load_instance(EXAMPLES / "quantities-spacing.json")
+    n = len(inst.copies)
+    lay = Layout(np.arange(n) * 10.0, np.arange(2 * n, dtype=float).reshape(n, 2) * 50)
+    sol = make_solution(inst, lay, {"seed": 1})
+    back = solution_from_dict(inst, json.loads(sol.to_json()))
+    assert np.allclose(back.layout.rotation, sol.layout.rotation)
+    assert np.allclose(back.layout.translation, sol.layout.translation)
+    assert back.occupancy == pytest.approx(sol.occupancy)
+
+
+BAD = {
+    "invalid-json": "{not json",
+    "missing-items": {"name": "x"},
+    "missing-outline": {"items": [{"id": "a"}]},
+    "unknown-field": {"items": [{"outline": SQ, "colour": "red"}]},
+    "too-few-points": {"items": [{"outline": [[0, 0], [1, 1], [0, 0]]}]},
+    "nan": {"items": [{"outline": [[0, 0], [1, 0], ["NaN", 1]]}]},
+    "zero-area": {"items": [{"outline": [[0, 0], [1, 1], [2, 2]]}]},
+    "self-intersection": {"items": [{"outline": [[0, 0], [10, 10], [10, 0], [0, 10]]}]},
+    "hole-outside": {"items": [{"outline": SQ, "holes": [[[20, 20], [30, 20], [30, 30]]]}]},
+    "bad-quantity": {"items": [{"outline": SQ, "quantity": 0}]},
+    "negative-spacing": {"spacing": -1, "items": [{"outline": SQ}]},
+}
+
+
+@pytest.mark.parametrize("case", sorted(BAD))
+def test_bad_input_is_one_line_exit_2(tmp_path, case):
+    p = tmp_path / f"{case}.json"
+    p.write_text(BAD[case] if isinstance(BAD[case], str) else json.dumps(BAD[case]).replace('"NaN"', "NaN"))
+    with pytest.raises(InputError):
+        load_instance(p)
+    r = subprocess.run([sys.executable, "-m", "hybridnest", "solve", str(p), "--moves", "1"],
+                       capture_output=True, text=True, timeout=120)
+    assert r.returncode == 2
+    lines = r.stderr.strip().splitlines()
+    assert len(lines) == 1 and lines[0].startswith(f"hybridnest: error: {p}:"), r.stderr
+    assert "Traceback" not in r.stderr
+
+
+def test_self_intersection_says_where():
+    with pytest.raises(InputError, match=r"item '0' outline: self-intersects: edge 0"):
+        load_instance(BAD["self-intersection"])
+
+
+@pytest.mark.parametrize("argv", [["solve", "K", "--bogus"], ["solve", "K", "--budget", "soon"],
+                                  ["solve", "K", "--workers", "0"], ["frobnicate"]])
+def test_bad_options_exit_2(small_kit, argv):
+    argv = [str(small_kit) if a == "K" else a for a in argv]
+    r = subprocess.run([sys.executable, "-m", "hybridnest", *argv], capture_output=True, text=True, timeout=120)
+    assert r.returncode == 2 and len(r.stderr.strip().splitlines()) == 1, r.stderr
+    assert r.stderr.startswith("hybridnest: error:")

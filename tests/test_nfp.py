@@ -1,0 +1,86 @@
+"""Property tests of the no-fit polygon engine against shapely (DESIGN §4)."""
+
+import numpy as np
+import shapely
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+from hybridnest.forbidden import sample_boundary
+from hybridnest.geometry import rotate, signed_area
+from hybridnest.nfp import Shape, no_fit_polygon
+
+from conftest import star
+
+SCALE = 1e6
+TOL = 1e-4  # lengths: the Clipper grid is 1e-6 here
+
+
+def region(rings):
+    outer = [shapely.Polygon(r) for r in rings if signed_area(r) > 0]
+    holes = [shapely.Polygon(r) for r in rings if signed_area(r) < 0]
+    u = shapely.unary_union(outer)
+    return u.difference(shapely.unary_union(holes)) if holes else u
+
+
+def poly(rings):
+    return shapely.Polygon(rings[0], rings[1:])
+
+
+def check_nfp(a_rings, b_rings, seed, samples=40):
+    nfp = no_fit_polygon(Shape(a_rings), Shape(b_rings), SCALE)
+    A, B = poly(a_rings), poly(b_rings)
+    rng = np.random.default_rng(seed)
+    pts = sample_boundary(nfp, samples, rng)
+    assert len(pts) > 0
+    for t in pts:
+        moved = shapely.affinity.translate(B, *t)
+        # on the boundary: touching, no overlap
+        assert A.intersection(moved).area < TOL * max(A.length, B.length)
+        assert A.distance(moved) < TOL
+    # just inside the forbidden region: overlap; just outside: none
+    F = region(nfp)
+    for t in rng.uniform(np.array(F.bounds[:2]) - 1, np.array(F.bounds[2:]) + 1, size=(60, 2)):
+        p = shapely.Point(t)
+        if F.boundary.distance(p) < 1e-3:
+            continue
+        overlaps = A.intersection(shapely.affinity.translate(B, *t)).area > 1e-9
+        assert overlaps == F.contains(p), (t, overlaps)
+
+
+@settings(max_examples=25, deadline=None)
+@given(st.integers(3, 24), st.integers(3, 24), st.integers(0, 10**6), st.floats(0, 360))
+def test_boundary_touches_and_inside_overlaps(n, m, seed, angle):
+    a = star(n, seed)
+    b = rotate(star(m, seed + 1, 6.0), angle)
+    check_nfp([a], [b], seed)
+
+
+@settings(max_examples=10, deadline=None)
+@given(st.integers(0, 10**6), st.sampled_from([0.0, 90.0, 180.0, 33.0]))
+def test_parallel_edges_and_holes(seed, angle):
+    frame = [np.array([[0, 0], [20, 0], [20, 20], [0, 20]], float),
+             np.array([[5, 5], [5, 15], [15, 15], [15, 5]], float)]
+    u = np.array([[0, 0], [12, 0], [12, 10], [9, 10], [9, 3], [3, 3], [3, 10], [0, 10]], float)
+    check_nfp(frame, [rotate(u * 0.6, angle)], seed)       # pockets: U fits the hole
+    check_nfp([rotate(u * 0.6, angle)], frame, seed)       # the moving frame's hole swallows U
+    check_nfp([u], [rotate(u, angle)], seed)
+
+
+def test_pocket_is_a_hole_of_the_nfp():
+    frame = [np.array([[0, 0], [20, 0], [20, 20], [0, 20]], float),
+             np.array([[5, 5], [5, 15], [15, 15], [15, 5]], float)]
+    sq = np.array([[0, 0], [4, 0], [4, 4], [0, 4]], float)
+    nfp = no_fit_polygon(Shape(frame), Shape([sq]), SCALE)
+    holes = [r for r in nfp if signed_area(r) < 0]
+    assert len(holes) == 1
+    assert abs(abs(signed_area(holes[0])) - 36.0) < 1e-6   # (10-4)^2 free positions
+
+
+def test_big_piece_covering_a_hole_overlaps():
+    """B larger than A's hole, placed over it: the convolution alone says 'free' (Euler
+    characteristic 0); the hole-vertex cycles must catch it."""
+    frame = [np.array([[0, 0], [20, 0], [20, 20], [0, 20]], float),
+             np.array([[8, 8], [8, 12], [12, 12], [12, 8]], float)]
+    big = np.array([[0, 0], [10, 0], [10, 10], [0, 10]], float)
+    F = region(no_fit_polygon(Shape(frame), Shape([big]), SCALE))
+    assert F.contains(shapely.Point(5, 5))   # big at (5,5)..(15,15) covers the hole

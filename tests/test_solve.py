@@ -1,0 +1,98 @@
+"""End-to-end solving: validity, determinism, warm start, anytime file, signals, verify."""
+
+import json
+import signal
+import subprocess
+import sys
+import time
+
+import numpy as np
+import pytest
+
+from hybridnest import load_instance, load_solution, solve
+from hybridnest.layout import Layout
+from hybridnest.solution import make_solution
+
+from conftest import EXAMPLES
+
+
+def run_cli(*argv, timeout=300):
+    return subprocess.run([sys.executable, "-m", "hybridnest", *map(str, argv)],
+                          capture_output=True, text=True, timeout=timeout)
+
+
+@pytest.mark.parametrize("name", ["holes", "quantities-spacing", "rot90", "pcb4"])
+def test_examples_solve_valid(name):
+    inst = load_instance(EXAMPLES / f"{name}.json")
+    sol = solve(inst, moves=60, workers=1, seed=1)
+    assert sol.problems() == []
+    assert 0.3 < sol.occupancy <= 1.0
+    if inst.items[0].rotations is not None:
+        for p, k in zip(sol.placements, inst.copies):
+            assert p["rotation"] in inst.items[k].rotations
+
+
+def test_moves_make_runs_deterministic(small_kit, tmp_path):
+    outs = []
+    for k in range(2):
+        out = tmp_path / f"run{k}.json"
+        r = run_cli("solve", small_kit, "--moves", 80, "--workers", 2, "--seed", 3, "--out", out, "--quiet")
+        assert r.returncode == 0, r.stderr
+        outs.append(json.loads(out.read_text()))
+    assert outs[0]["placements"] == outs[1]["placements"]
+
+
+def test_warm_start_never_worse(small_kit, tmp_path):
+    inst = load_instance(small_kit)
+    first = solve(inst, moves=40, workers=1, seed=0)
+    again = solve(inst, moves=5, workers=1, seed=9, warm_start=first)
+    assert again.occupancy >= first.occupancy - 1e-9
+
+
+def test_verify_flags_overlap_and_misreport(small_kit, tmp_path):
+    inst = load_instance(small_kit)
+    n = len(inst.copies)
+    stacked = make_solution(inst, Layout(np.zeros(n), np.zeros((n, 2))))
+    bad = tmp_path / "bad.json"
+    bad.write_text(stacked.to_json())
+    r = run_cli("verify", small_kit, bad)
+    assert r.returncode == 1 and "overlaps" in r.stdout
+    good = tmp_path / "good.json"
+    r = run_cli("solve", small_kit, "--moves", 30, "--workers", 1, "--out", good, "--quiet")
+    assert r.returncode == 0 and run_cli("verify", small_kit, good).returncode == 0
+    d = json.loads(good.read_text())
+    d["occupancy"] = 0.99
+    good.write_text(json.dumps(d))
+    r = run_cli("verify", small_kit, good)
+    assert r.returncode == 1 and "reported occupancy" in r.stdout
+
+
+def test_spacing_is_kept():
+    inst = load_instance(EXAMPLES / "quantities-spacing.json")
+    sol = solve(inst, moves=40, workers=1)
+    from hybridnest.layout import placed_rings
+    import shapely
+    polys = [shapely.Polygon(placed_rings(inst, sol.layout, c)[0]) for c in range(len(inst.copies))]
+    gaps = [polys[i].distance(polys[j]) for i in range(len(polys)) for j in range(i)]
+    assert min(gaps) >= inst.spacing - 1e-9
+
+
+@pytest.mark.parametrize("sig, code", [(signal.SIGINT, 130), (signal.SIGTERM, 143)])
+def test_signal_writes_valid_solution(small_kit, tmp_path, sig, code):
+    out = tmp_path / "anytime.json"
+    p = subprocess.Popen([sys.executable, "-m", "hybridnest", "solve", str(small_kit), "--budget", "5m",
+                          "--workers", "2", "--out", str(out), "--quiet"],
+                         stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    deadline = time.time() + 60
+    while not out.exists() and time.time() < deadline:
+        time.sleep(0.2)
+    assert out.exists(), "no anytime file within 60 s"
+    sent = time.time()
+    p.send_signal(sig)
+    _, err = p.communicate(timeout=30)
+    assert time.time() - sent < 5
+    assert p.returncode == code, err
+    inst = load_instance(small_kit)
+    sol = load_solution(inst, out)
+    assert sol.problems() == []
+    assert run_cli("verify", small_kit, out).returncode == 0
