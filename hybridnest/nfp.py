@@ -20,9 +20,11 @@ import math
 import numba
 import numpy as np
 import pyclipper
+import shapely
 
 from .decompose import convex_pieces
-from .geometry import Ring, from_clipper, rotate, to_clipper
+from .geometry import Ring, from_clipper, rotate, signed_area, to_clipper
+from .verify import pair_problem
 
 
 @numba.njit(cache=True)
@@ -233,12 +235,30 @@ def _sum_cycles(a: Shape, b: Shape) -> list[np.ndarray]:
     return cycles
 
 
+def _true_pockets(rings: list[Ring], a: Shape, b: Shape) -> list[Ring]:
+    """Drop holes that are not free placements. Real pockets exist (B trapped in a closed-off
+    cavity of A, or inside a hole of A), but nearly coincident convolution edges of opposite
+    direction can round to zero-winding slivers inside the sum: test one interior point of each
+    hole exactly."""
+    out = []
+    for r in rings:
+        if signed_area(r) < 0:
+            hole = shapely.Polygon(r).buffer(0)
+            if hole.is_empty:
+                continue
+            p = np.asarray(hole.representative_point().coords[0])
+            if pair_problem(a.rings, [x + p for x in b.rings], 0.0, 0.0) is not None:
+                continue
+        out.append(r)
+    return out
+
+
 def no_fit_polygon(a: Shape, b: Shape, scale: float) -> list[Ring]:
     """NFP(A fixed, B moving) as rings: outlines CCW, pocket holes CW. `scale` maps lengths to
     Clipper's integer grid."""
     n1 = _clip(_sum_cycles(a, b), [], pyclipper.CT_UNION, pyclipper.PFT_POSITIVE, scale)
-    if not b.has_holes:
-        return n1
-    # A may also sit inside a hole of B: NFP(A, B) = N(A, fill B) ∩ −N(B, fill A).
-    n2 = _clip(_sum_cycles(b, a), [], pyclipper.CT_UNION, pyclipper.PFT_POSITIVE, scale)
-    return _clip(n1, [-r for r in n2], pyclipper.CT_INTERSECTION, pyclipper.PFT_NONZERO, scale)
+    if b.has_holes:
+        # A may also sit inside a hole of B: NFP(A, B) = N(A, fill B) ∩ −N(B, fill A).
+        n2 = _clip(_sum_cycles(b, a), [], pyclipper.CT_UNION, pyclipper.PFT_POSITIVE, scale)
+        n1 = _clip(n1, [-r for r in n2], pyclipper.CT_INTERSECTION, pyclipper.PFT_NONZERO, scale)
+    return _true_pockets(n1, a, b)

@@ -12,8 +12,8 @@ EXAMPLES = ROOT / "examples"
 def star(n: int, seed: int, scale: float = 10.0) -> np.ndarray:
     """A random simple, usually non-convex polygon (vertices by angle about the origin), CCW."""
     rng = np.random.default_rng(seed)
-    angles = np.sort(rng.uniform(0, 2 * math.pi, n))
-    angles += np.linspace(0, 1e-3, n)  # strictly increasing
+    # angular gaps stay below pi, so the origin is in the kernel and the polygon is simple
+    angles = (np.arange(n) + rng.uniform(0, 0.4, n)) * (2 * math.pi / n)
     radii = rng.uniform(0.35, 1.0, n) * scale
     from hybridnest.geometry import oriented
 

@@ -35,7 +35,7 @@ def check_nfp(a_rings, b_rings, seed, samples=40):
     for t in pts:
         moved = shapely.affinity.translate(B, *t)
         # on the boundary: touching, no overlap
-        assert A.intersection(moved).area < TOL * max(A.length, B.length)
+        assert shapely.intersection(A, moved, grid_size=1e-7).area < TOL * max(A.length, B.length)
         assert A.distance(moved) < TOL
     # just inside the forbidden region: overlap; just outside: none
     F = region(nfp)
