@@ -158,18 +158,22 @@ def _unknown(d: dict, allowed: set, where: str) -> None:
         _fail(where, f"unknown field {extra[0]!r} (allowed: {', '.join(sorted(allowed))})")
 
 
-def _parse_native(d: dict) -> Instance:
-    _unknown(d, NATIVE_KEYS, "instance")
-    items = []
+def _item_records(d: dict, keys: set, item_keys: set):
+    """(id, record, where) for each item object, after the checks both dialects share."""
+    _unknown(d, keys, "instance")
     for k, it in enumerate(d["items"]):
-        where = f"item {k}"
         if not isinstance(it, dict):
-            _fail(where, "expected an object")
-        _unknown(it, NATIVE_ITEM_KEYS, where)
+            _fail(f"item {k}", "expected an object")
+        _unknown(it, item_keys, f"item {k}")
+        item_id = str(it.get("id", k))
+        yield item_id, it, f"item {item_id!r}"
+
+
+def _parse_native(d: dict) -> Instance:
+    items = []
+    for item_id, it, where in _item_records(d, NATIVE_KEYS, NATIVE_ITEM_KEYS):
         if "outline" not in it:
             _fail(where, "missing field 'outline'")
-        item_id = str(it.get("id", k))
-        where = f"item {item_id!r}"
         items.append(_item(item_id, it["outline"], it.get("holes") or [],
                            _quantity(it.get("quantity", 1), f"{where} quantity"),
                            _rotations(it.get("rotations"), f"{where} rotations"), where))
@@ -183,15 +187,8 @@ def _parse_native(d: dict) -> Instance:
 
 
 def _parse_jagua(d: dict) -> Instance:
-    _unknown(d, JAGUA_KEYS, "instance")
     items = []
-    for k, it in enumerate(d["items"]):
-        where = f"item {k}"
-        if not isinstance(it, dict):
-            _fail(where, "expected an object")
-        _unknown(it, JAGUA_ITEM_KEYS, where)
-        item_id = str(it.get("id", k))
-        where = f"item {item_id!r}"
+    for item_id, it, where in _item_records(d, JAGUA_KEYS, JAGUA_ITEM_KEYS):
         shape = it.get("shape")
         if not isinstance(shape, dict) or "data" not in shape:
             _fail(f"{where} shape", "expected {\"type\": ..., \"data\": ...}")

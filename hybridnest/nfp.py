@@ -117,35 +117,21 @@ def convolution(P, Q):
         turn_p[i] = (tp[i] - tp[i - 1] + math.pi) % (2 * math.pi) - math.pi
     for j in range(m):
         turn_q[j] = (tq[j] - tq[j - 1] + math.pi) % (2 * math.pi) - math.pi
-    # segments: from node a to node b, node = i*m + j
-    cap = 4 * (n + m) + 16
-    src = np.empty(cap, np.int64); dst = np.empty(cap, np.int64)
+    # segments: from node a to node b, node = i*m + j; at most one of each type per (i, j)
+    src = np.empty(2 * n * m, np.int64)
+    dst = np.empty(2 * n * m, np.int64)
     cnt = 0
     for j in range(m):          # type 1: edge i of P at vertex j of Q
         for i in range(n):
             if _in_sweep(tp[i], tq[j - 1], turn_q[j], True):
-                if cnt == cap:
-                    cap *= 2
-                    s2 = np.empty(cap, np.int64); d2 = np.empty(cap, np.int64)
-                    s2[:cnt] = src[:cnt]; d2[:cnt] = dst[:cnt]; src = s2; dst = d2
-                a = i * m + j; b = ((i + 1) % n) * m + j
-                if turn_q[j] > 0:
-                    src[cnt] = a; dst[cnt] = b
-                else:
-                    src[cnt] = b; dst[cnt] = a
+                a, b = i * m + j, ((i + 1) % n) * m + j
+                src[cnt], dst[cnt] = (a, b) if turn_q[j] > 0 else (b, a)
                 cnt += 1
     for i in range(n):          # type 2: edge j of Q at vertex i of P
         for j in range(m):
             if _in_sweep(tq[j], tp[i - 1], turn_p[i], False):
-                if cnt == cap:
-                    cap *= 2
-                    s2 = np.empty(cap, np.int64); d2 = np.empty(cap, np.int64)
-                    s2[:cnt] = src[:cnt]; d2[:cnt] = dst[:cnt]; src = s2; dst = d2
-                a = i * m + j; b = i * m + (j + 1) % m
-                if turn_p[i] > 0:
-                    src[cnt] = a; dst[cnt] = b
-                else:
-                    src[cnt] = b; dst[cnt] = a
+                a, b = i * m + j, i * m + (j + 1) % m
+                src[cnt], dst[cnt] = (a, b) if turn_p[i] > 0 else (b, a)
                 cnt += 1
     src = src[:cnt]; dst = dst[:cnt]
     order = np.argsort(src)

@@ -88,7 +88,7 @@ def _attempt(inst: Instance, height: float, seconds: int, seed: int) -> Layout |
 
 def grid_search(inst: Instance, budget_s: float, cores: int, seed: int) -> tuple[Solution, dict]:
     t0 = time.perf_counter()
-    lo = min_feasible_height(inst) * (1 + 1e-6) + 1e-9
+    lo = (min_feasible_height(inst) + 2 * inst.spacing) * (1 + 1e-6) + 1e-9
     hi = max(sum(diameter(it.outline) * it.quantity for it in inst.items), lo * 1.01)
     best: list = [None, 0.0]
     runs = [0]
