@@ -10,7 +10,7 @@ from pathlib import Path
 from typing import Callable
 
 from .instance import Instance, load_instance
-from .solution import Solution, load_solution
+from .solution import Solution, load_solution, write_atomic
 
 
 def solve(instance: Instance | str | Path | dict, budget: float = 60.0, seed: int = 0,
@@ -51,8 +51,6 @@ def solve(instance: Instance | str | Path | dict, budget: float = 60.0, seed: in
     if problems:  # never hand out an invalid layout
         raise RuntimeError(f"internal error: the search produced an invalid layout: {problems[0]}")
     if out is not None:
-        from .solution import write_atomic
-
         write_atomic(out, sol.to_json())
         write_atomic(Path(out).with_suffix(".svg"), sol.to_svg())
     return sol

@@ -171,8 +171,7 @@ def main(argv: list[str] | None = None) -> int:
         args = build_parser().parse_args(argv)
         return args.run(args)
     except InputError as e:
-        where = getattr(e, "where", "")
-        print(f"hybridnest: error: {where}{e}", file=sys.stderr)
+        print(f"hybridnest: error: {e}", file=sys.stderr)
         return EXIT_INPUT
     except KeyboardInterrupt:
         return EXIT_SIGINT

@@ -15,12 +15,11 @@ from dataclasses import dataclass
 import numpy as np
 import pyclipper
 
-from .constants import VERIFY_TOLERANCE
 from .geometry import Ring, from_clipper, resample_ring, rotate, to_clipper
 from .instance import Instance
 from .layout import Layout, copy_boxes
 from .nfp_cache import NFPCache
-from .verify import pair_problem
+from .verify import placement_problem
 
 MAX_CHECKED = 64  # candidates tried, best first, before a move gives up
 
@@ -113,28 +112,11 @@ def best_placement(inst: Instance, cache: NFPCache, layout: Layout, c: int, rot:
         return None
     pts = _candidates(rings, box, others)
     area, grav = evaluate(pts, box, others)
-    # best area, then least gravity, then random; each pick is checked exactly against the
-    # others' collision shapes (a safety net under Clipper's rounding)
+    # best area, then least gravity, then random; each pick must pass the verifier's own test
+    # on the true outlines (a safety net under Clipper's rounding)
     order = np.lexsort((rng.random(len(pts)), np.round(grav, 9), np.round(area / area.min(), 9)))
     for k in order[:MAX_CHECKED]:
-        if _fits(inst, layout, c, rot, pts[k], present):
+        if placement_problem(inst, layout, c, rot, pts[k], present) is None:
             return Placement(pts[k].copy(), float(area[k]), float(grav[k]))
     return None
 
-
-def _fits(inst: Instance, layout: Layout, c: int, rot: float, t: np.ndarray,
-          present: np.ndarray | None) -> bool:
-    """The verifier's own test (true outlines, spacing) for copy c placed at (rot, t)."""
-    copies, items = inst.copies, inst.items
-    tol = VERIFY_TOLERANCE * inst.length_scale
-    moving = [rotate(r, rot) + t for r in items[copies[c]].rings]
-    lo, hi = moving[0].min(axis=0) - inst.spacing, moving[0].max(axis=0) + inst.spacing
-    for j in range(len(copies)):
-        if j == c or (present is not None and not present[j]):
-            continue
-        fixed = [rotate(r, float(layout.rotation[j])) + layout.translation[j] for r in items[copies[j]].rings]
-        if (fixed[0].min(axis=0) > hi).any() or (fixed[0].max(axis=0) < lo).any():
-            continue
-        if pair_problem(fixed, moving, inst.spacing, tol) is not None:
-            return False
-    return True

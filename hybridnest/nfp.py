@@ -152,8 +152,7 @@ def convolution(P, Q):
             pts[c, 1] = P[node // m, 1] + Q[node % m, 1]
             c += 1
             target = dst[e]
-            if target == src[e0]:
-                # may close here, unless e0's start has another unused out-edge we must take? close.
+            if target == src[e0]:  # back at the cycle's first node
                 break
             lo = np.searchsorted(s_sorted, target)
             nxt = -1

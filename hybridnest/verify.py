@@ -15,7 +15,7 @@ import numba
 import numpy as np
 
 from .constants import VERIFY_TOLERANCE
-from .geometry import _segments_cross
+from .geometry import _segments_cross, rotate
 from .instance import Instance
 from .layout import Layout, copy_boxes, placed_rings
 
@@ -93,6 +93,26 @@ def pair_problem(a: list[np.ndarray], b: list[np.ndarray], spacing: float, tol: 
                 return f"closer than the spacing ({math.sqrt(d2):.6g} < {spacing:g})"
     if _any_in_material(_probes(b[0], tol), a) or _any_in_material(_probes(a[0], tol), b):
         return "one overlaps the inside of the other"
+    return None
+
+
+def placement_problem(inst: Instance, layout: Layout, c: int, rot: float, t: np.ndarray,
+                      present: np.ndarray | None = None) -> str | None:
+    """What is wrong with copy c placed at (rot, t) against the other copies of `layout` that
+    `present` flags (default: all), by the same test as `layout_problems`; None when it fits."""
+    copies, items = inst.copies, inst.items
+    tol = VERIFY_TOLERANCE * inst.length_scale
+    moving = [rotate(r, rot) + t for r in items[copies[c]].rings]
+    lo, hi = moving[0].min(axis=0) - inst.spacing, moving[0].max(axis=0) + inst.spacing
+    for j in range(len(copies)):
+        if j == c or (present is not None and not present[j]):
+            continue
+        fixed = placed_rings(inst, layout, j)
+        if (fixed[0].min(axis=0) > hi).any() or (fixed[0].max(axis=0) < lo).any():
+            continue
+        why = pair_problem(fixed, moving, inst.spacing, tol)
+        if why:
+            return why
     return None
 
 

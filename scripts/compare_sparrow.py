@@ -30,7 +30,7 @@ def main() -> None:
     args = ap.parse_args()
     budget = parse_budget(args.budget)
     rows = []
-    print(f"| kit | seed | hybridnest | sparrow-grid | gap (pp) |\n|---|---|---|---|---|", flush=True)
+    print("| kit | seed | hybridnest | sparrow-grid | gap (pp) |\n|---|---|---|---|---|", flush=True)
     for path in args.instances:
         inst = load_instance(path)
         for seed in range(args.seeds):

@@ -11,7 +11,6 @@ nothing, so they are deterministic for a seed and a worker count.
 from __future__ import annotations
 
 import fcntl
-import os
 import pickle
 import signal
 import threading
@@ -93,7 +92,7 @@ def worker_main(inst: Instance, seed: int, worker: int, budget_s: float | None, 
         return stop.is_set()
 
     def on_tick(res: WorkerResult) -> list:
-        write_atomic_bytes(shared.folder / f"status_{worker}.pkl",
+        write_atomic(shared.folder / f"status_{worker}.pkl",
                            pickle.dumps({"occupancy": res.occupancy, "moves": res.moves,
                                          "wall_s": res.wall_s, "elites": res.elites if shared.share else []}))
         if res.occupancy > written[0]:
@@ -109,12 +108,6 @@ def worker_main(inst: Instance, seed: int, worker: int, budget_s: float | None, 
         return incoming
 
     return run_worker(inst, seed, worker, budget_s, moves, cfg, warm, Hooks(should_stop, on_tick))
-
-
-def write_atomic_bytes(path: Path, data: bytes) -> None:
-    tmp = path.with_name(f".{path.name}.{os.getpid()}.tmp")
-    tmp.write_bytes(data)
-    os.replace(tmp, path)
 
 
 def progress_of(shared: Shared) -> tuple[float, int]:
