@@ -81,7 +81,7 @@ def min_area_rect_angle(points: np.ndarray) -> float:
     for a in np.unique(np.round(np.mod(angles, math.pi / 2), 12)):
         r = rotate(hull, -math.degrees(a))
         area = np.ptp(r[:, 0]) * np.ptp(r[:, 1])
-        if area < best - 1e-12 * best:
+        if area < best * (1 - 1e-12):
             best, best_angle = area, -math.degrees(a)
     return best_angle
 

@@ -12,9 +12,12 @@ class SearchConfig:
     elite_min: int = 8              # ... but never fewer than this
     elite_rate: float = 0.3         # the seed: 30 % of episode starts resample the elite buffer
     boundary_pick: float = 0.6      # share of moves that pick a copy on the bounding box's edge
-    keep_rotation: float = 0.35     # rotation proposals: keep, nudge by a few bins, reuse an
-    nudge_rotation: float = 0.25    # angle whose NFPs are cached, or draw a fresh one (the rest)
-    cached_rotation: float = 0.3
+    ruin_rate: float = 0.2          # share of moves that lift and reinsert 2..ruin_max copies
+    ruin_max: int = 3
+    keep_rotation: float = 0.35     # rotation proposals: keep, nudge by a few bins, take one of
+    nudge_rotation: float = 0.2     # the item's own axes (min-area rectangle), reuse an angle
+    aligned_rotation: float = 0.15  # whose NFPs are cached, or draw a fresh one (the rest)
+    cached_rotation: float = 0.2
     nudge_bins: int = 6
     share_every_s: float = 2.0      # workers exchange elites this often
     write_every_s: float = 2.0      # the anytime file is rewritten at most this often

@@ -1,8 +1,8 @@
 """One search worker: population search by learning-to-improve episodes (DESIGN §6).
 
 Each episode starts from the elite buffer (the seed: 30 % of starts) or from a random
-constructive layout, then applies relocate moves, accepting those that do not enlarge the
-bounding box. Episode results feed the elite buffer. Stops at the deadline, after a fixed number
+constructive layout, then applies relocate and ruin-and-recreate moves, accepting those that do
+not enlarge the bounding box. Episode results feed the elite buffer. Stops at the deadline, after a fixed number
 of moves (deterministic runs), or when told to.
 """
 
@@ -20,7 +20,7 @@ from hybridnest.nfp_cache import NFPCache
 
 from .config import SearchConfig
 from .elite_buffer import EliteBuffer
-from .proposals import RotationProposal, construct, relocate
+from .proposals import RotationProposal, construct, relocate, ruin_and_recreate
 
 
 def box_area(inst: Instance, layout: Layout) -> float:
@@ -82,7 +82,8 @@ def run_worker(inst: Instance, seed: int, worker: int, budget_s: float | None, m
         for _ in range(cfg.episode_moves):
             if out_of_budget():
                 break
-            step = relocate(inst, cache, rotations, layout, area, cfg, rng)
+            move = ruin_and_recreate if rng.random() < cfg.ruin_rate else relocate
+            step = move(inst, cache, rotations, layout, area, cfg, rng)
             res.moves += 1
             if step is not None:
                 layout, area = step

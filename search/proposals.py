@@ -1,7 +1,10 @@
-"""Geometric proposals: constructive starts and relocate moves on ∂F (DESIGN §6).
+"""Geometric proposals: constructive starts, relocate and ruin-and-recreate moves on ∂F
+(DESIGN §6).
 
 A relocate move is one learning-to-improve action (seed §CORL): pick a copy, pick a rotation,
-put the copy at the point of ∂F(i, θ) with the least bounding-box area.
+put the copy at the point of ∂F(i, θ) with the least bounding-box area. A ruin-and-recreate move
+lifts a few neighbouring copies and puts them back one by one the same way; it escapes the
+plateaus where no single copy can move without enlarging the box.
 """
 
 from __future__ import annotations
@@ -10,6 +13,7 @@ import numpy as np
 
 from hybridnest.forbidden import best_placement
 from hybridnest.instance import Instance
+from hybridnest.geometry import min_area_rect_angle
 from hybridnest.layout import Layout, copy_boxes
 from hybridnest.nfp_cache import NFPCache
 
@@ -24,6 +28,20 @@ class RotationProposal:
         self.inst, self.cfg = inst, cfg
         self.allowed = [inst.allowed_rotations(k) for k in range(len(inst.items))]
         self.used: list[list[float]] = [[] for _ in inst.items]
+        self.aligned = [self._aligned(k) for k in range(len(inst.items))]
+
+    def _aligned(self, k: int) -> list[float]:
+        """The allowed angles nearest to the item's own axes (its minimum-area rectangle turned
+        by quarter turns): boards pack well along them."""
+        base = min_area_rect_angle(self.inst.items[k].outline)
+        allowed = self.allowed[k]
+        out = []
+        for q in range(4):
+            gap = np.abs((allowed - (base + 90.0 * q) + 180.0) % 360.0 - 180.0)
+            a = float(allowed[int(np.argmin(gap))])
+            if a not in out:
+                out.append(a)
+        return out
 
     def draw(self, k: int, current: float | None, rng: np.random.Generator) -> float:
         allowed, cfg = self.allowed[k], self.cfg
@@ -36,15 +54,41 @@ class RotationProposal:
             step = int(rng.integers(1, cfg.nudge_bins + 1)) * (1 if rng.random() < 0.5 else -1)
             return float(allowed[(i + step) % len(allowed)])
         u -= cfg.nudge_rotation
+        if u < cfg.aligned_rotation:
+            return self._remember(k, self.aligned[k][int(rng.integers(len(self.aligned[k])))])
+        u -= cfg.aligned_rotation
         if self.used[k] and u < cfg.cached_rotation:
             return self.used[k][int(rng.integers(len(self.used[k])))]
         return self.fresh(k, rng)
 
     def fresh(self, k: int, rng: np.random.Generator) -> float:
-        a = float(self.allowed[k][int(rng.integers(len(self.allowed[k])))])
+        return self._remember(k, float(self.allowed[k][int(rng.integers(len(self.allowed[k])))]))
+
+    def _remember(self, k: int, a: float) -> float:
         if a not in self.used[k]:
             self.used[k].append(a)
         return a
+
+
+def _insert(inst: Instance, cache: NFPCache, rotations: RotationProposal, layout: Layout,
+            order, present: np.ndarray, rng: np.random.Generator, tries: int,
+            has_rotation: bool) -> float | None:
+    """Put the copies of `order` back one by one at their least-box point of ∂F (against the
+    copies flagged in `present`, which grows); rotations are proposed from the copies' current
+    ones when `has_rotation`. Returns the final box area, None on failure."""
+    area = None
+    for c in order:
+        c = int(c)
+        for _ in range(tries):
+            rot = rotations.draw(inst.copies[c], float(layout.rotation[c]) if has_rotation else None, rng)
+            p = best_placement(inst, cache, layout, c, rot, rng, present)
+            if p is not None:
+                break
+        else:
+            return None
+        layout.rotation[c], layout.translation[c], area = rot, p.translation, p.area
+        present[c] = True
+    return area
 
 
 def construct(inst: Instance, cache: NFPCache, rotations: RotationProposal,
@@ -52,16 +96,8 @@ def construct(inst: Instance, cache: NFPCache, rotations: RotationProposal,
     """Random order and rotations; each copy goes to the least-box point of ∂F."""
     n = len(inst.copies)
     layout = Layout(np.zeros(n), np.zeros((n, 2)))
-    present = np.zeros(n, bool)
-    for c in rng.permutation(n):
-        k = inst.copies[c]
-        for _ in range(8):
-            rot = rotations.draw(k, None, rng)
-            p = best_placement(inst, cache, layout, int(c), rot, rng, present)
-            if p is not None:
-                break
-        layout.rotation[c], layout.translation[c] = rot, p.translation
-        present[c] = True
+    while _insert(inst, cache, rotations, layout, rng.permutation(n), np.zeros(n, bool), rng, 8, False) is None:
+        pass
     return layout
 
 
@@ -87,3 +123,24 @@ def relocate(inst: Instance, cache: NFPCache, rotations: RotationProposal, layou
     out = layout.copy()
     out.rotation[c], out.translation[c] = rot, p.translation
     return out, p.area
+
+
+def ruin_and_recreate(inst: Instance, cache: NFPCache, rotations: RotationProposal, layout: Layout,
+                      area: float, cfg: SearchConfig, rng: np.random.Generator) -> tuple[Layout, float] | None:
+    """Lift a copy (biased to the box's edge) and its nearest neighbours, reinsert them in random
+    order with fresh rotation proposals; the new layout and box area when not worse, else None."""
+    n = len(inst.copies)
+    if n < 3:
+        return None
+    first = pick_copy(inst, layout, cfg, rng)
+    b = copy_boxes(inst, layout)
+    centre = (b[:, :2] + b[:, 2:]) / 2
+    near = np.argsort(np.hypot(*(centre - centre[first]).T))
+    lifted = near[:int(rng.integers(2, min(cfg.ruin_max, n - 1) + 1))]
+    out = layout.copy()
+    present = np.ones(n, bool)
+    present[lifted] = False
+    new_area = _insert(inst, cache, rotations, out, rng.permutation(lifted), present, rng, 1, True)
+    if new_area is None or new_area > area * (1 + 1e-12):
+        return None
+    return out, new_area

@@ -1,0 +1,53 @@
+"""Search proposals: rotation priors and ruin-and-recreate keep layouts valid and never worse."""
+
+import numpy as np
+
+from hybridnest import load_instance
+from hybridnest.geometry import rotate
+from hybridnest.nfp_cache import NFPCache
+from hybridnest.verify import layout_problems
+from search.config import SearchConfig
+from search.driver import box_area
+from search.proposals import RotationProposal, construct, ruin_and_recreate
+
+from conftest import EXAMPLES
+
+
+def test_aligned_rotations_follow_the_item_axes():
+    rect = rotate(np.array([[0, 0], [40, 0], [40, 10], [0, 10]], float), 30.0)
+    inst = load_instance({"items": [{"outline": rect.tolist()}, {"outline": [[0, 0], [5, 0], [0, 5]]}]})
+    aligned = RotationProposal(inst, SearchConfig()).aligned[0]
+    assert sorted(round(a % 90.0, 6) for a in aligned) == [60.0] * 4  # -30 + k*90, on the grid
+
+
+def test_ruin_and_recreate_is_valid_and_never_worse():
+    inst = load_instance(EXAMPLES / "pcb8.json")
+    cfg = SearchConfig()
+    rng = np.random.default_rng(0)
+    cache = NFPCache(inst)
+    rotations = RotationProposal(inst, cfg)
+    layout = construct(inst, cache, rotations, rng)
+    area = box_area(inst, layout)
+    accepted = 0
+    for _ in range(40):
+        step = ruin_and_recreate(inst, cache, rotations, layout, area, cfg, rng)
+        if step is None:
+            continue
+        layout, new_area = step
+        assert new_area <= area * (1 + 1e-12)
+        assert abs(new_area - box_area(inst, layout)) <= 1e-9 * new_area
+        assert layout_problems(inst, layout) == []
+        area, accepted = new_area, accepted + 1
+    assert accepted > 0
+
+
+def test_whole_layout_turns_to_its_minimum_rectangle():
+    from hybridnest.layout import Layout, best_whole_rotation, occupancy
+
+    rect = [[0, 0], [40, 0], [40, 10], [0, 10]]
+    inst = load_instance({"items": [{"outline": rect, "quantity": 2}]})
+    # two boards side by side, the pair turned by 30 degrees as a whole
+    lay = Layout(np.array([30.0, 30.0]), rotate(np.array([[0.0, 0.0], [0.0, 10.0]]), 30.0))
+    turned = best_whole_rotation(inst, lay)
+    assert occupancy(inst, lay) < 0.6
+    assert occupancy(inst, turned) > 0.999
