@@ -11,7 +11,7 @@ import threading
 import time
 from pathlib import Path
 
-from .errors import InputError
+from .errors import InputError, SolutionMismatch
 
 EXIT_INVALID, EXIT_INPUT, EXIT_SIGINT, EXIT_SIGTERM = 1, 2, 130, 143
 
@@ -126,7 +126,11 @@ def _cmd_verify(args) -> int:
     from .solution import load_solution
 
     inst = load_instance(args.instance)
-    sol = load_solution(inst, args.solution)
+    try:
+        sol = load_solution(inst, args.solution)
+    except SolutionMismatch as e:
+        print(e)
+        return EXIT_INVALID
     raw = json.loads(Path(args.solution).read_text())
     problems = sol.problems()
     for key, value in (("width", sol.width), ("height", sol.height), ("occupancy", sol.occupancy)):

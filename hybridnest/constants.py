@@ -5,6 +5,8 @@ Lengths marked "relative" are fractions of the instance's length scale
 layout's extent), so the same numbers serve millimetre PCB kits and ESICUP files alike.
 """
 
+import os
+
 DEFAULT_ROTATION_BINS = 720  # 0.5 degrees, the seed's resolution
 
 # Clipper works on integers: coordinates are multiplied by CLIPPER_RANGE / length_scale, so every
@@ -21,3 +23,7 @@ VERIFY_TOLERANCE = 1e-9
 
 # Occupancy values in reports are rounded to this many decimals.
 OCCUPANCY_DECIMALS = 6
+
+# Expensive invariant checks (like Rust's debug_assert!): the search verifies every accepted
+# layout exactly. Off by default; the test suite switches them on.
+DEBUG_CHECKS = os.environ.get("HYBRIDNEST_CHECKS") == "1"

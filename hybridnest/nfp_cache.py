@@ -8,6 +8,8 @@ margin, so touching collision shapes keep the true outlines `spacing` apart.
 
 from __future__ import annotations
 
+import time
+
 import numpy as np
 
 from .constants import CLIPPER_RANGE, COLLISION_MARGIN
@@ -34,6 +36,7 @@ class NFPCache:
         self.shapes = [Shape(collision_rings(inst, k, self.scale)) for k in range(len(inst.items))]
         self._store: dict[tuple[int, int, float], list[Ring]] = {}
         self.computed = 0
+        self.compute_s = 0.0   # time spent computing NFPs
 
     def __len__(self) -> int:
         return len(self._store)
@@ -50,9 +53,11 @@ class NFPCache:
         key = (a, b, _angle_key(rel))
         hit = self._store.get(key)
         if hit is None:
+            t0 = time.perf_counter()
             hit = no_fit_polygon(self.shapes[a], self.shapes[b].rotated(key[2]), self.scale)
             self._store[key] = hit
             self.computed += 1
+            self.compute_s += time.perf_counter() - t0
         return hit
 
     def placed(self, a: int, rot_a: float, pos_a: np.ndarray, b: int, rot_b: float) -> list[Ring]:

@@ -15,7 +15,7 @@ from typing import Any
 import numpy as np
 
 from .constants import OCCUPANCY_DECIMALS
-from .errors import InputError
+from .errors import InputError, SolutionMismatch
 from .instance import Instance
 from .layout import Layout, bounding_box, normalized, occupancy
 
@@ -85,13 +85,13 @@ def solution_from_dict(inst: Instance, d: Any, where: str = "solution") -> Solut
         except (KeyError, TypeError, ValueError):
             raise InputError(f"{where}: placement {n}: expected item, rotation, translation [x, y]") from None
         if str(item) not in pools:
-            raise InputError(f"{where}: placement {n}: unknown item {item!r}")
+            raise SolutionMismatch(f"{where}: placement {n}: unknown item {item!r}")
         if not all(np.isfinite([rot, x, y])):
             raise InputError(f"{where}: placement {n}: non-finite number")
         pools[str(item)].append((rot, x, y))
     for item_id, q in want.items():
         if len(pools[item_id]) != q:
-            raise InputError(f"{where}: item {item_id!r} has {len(pools[item_id])} placements, needs {q}")
+            raise SolutionMismatch(f"{where}: item {item_id!r} has {len(pools[item_id])} placements, needs {q}")
     rows = [pools[inst.items[k].id].pop(0) for k in inst.copies]
     arr = np.array(rows, dtype=np.float64).reshape(-1, 3)
     return Solution(inst, Layout(arr[:, 0] % 360.0, arr[:, 1:].copy()), dict(d.get("stats") or {}))

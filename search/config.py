@@ -19,6 +19,7 @@ class SearchConfig:
     aligned_rotation: float = 0.15  # whose NFPs are cached, or draw a fresh one (the rest)
     cached_rotation: float = 0.2
     nudge_bins: int = 6
+    nfp_time_share: float = 0.5     # new angles only while NFPs took less than this share of time
     share_every_s: float = 2.0      # workers exchange elites this often
     write_every_s: float = 2.0      # the anytime file is rewritten at most this often
 

@@ -14,9 +14,11 @@ from typing import Callable
 
 import numpy as np
 
+from hybridnest.constants import DEBUG_CHECKS
 from hybridnest.instance import Instance
 from hybridnest.layout import Layout, bounding_box
 from hybridnest.nfp_cache import NFPCache
+from hybridnest.verify import layout_problems
 
 from .config import SearchConfig
 from .elite_buffer import EliteBuffer
@@ -82,11 +84,17 @@ def run_worker(inst: Instance, seed: int, worker: int, budget_s: float | None, m
         for _ in range(cfg.episode_moves):
             if out_of_budget():
                 break
+            if moves is None:  # time-based runs only: a fixed move count must not depend on timing
+                rotations.explore = cache.compute_s <= cfg.nfp_time_share * (time.perf_counter() - t0)
             move = ruin_and_recreate if rng.random() < cfg.ruin_rate else relocate
             step = move(inst, cache, rotations, layout, area, cfg, rng)
             res.moves += 1
             if step is not None:
                 layout, area = step
+                if DEBUG_CHECKS:
+                    problems = layout_problems(inst, layout)
+                    assert not problems, f"{move.__name__} made an invalid layout: {problems[0]}"
+                    assert abs(area - box_area(inst, layout)) <= 1e-9 * area, "stale box area"
                 if area < best_area * (1 - 1e-12):
                     best_area, best_layout = area, layout
             if total / best_area > res.occupancy * (1 + 1e-12):

@@ -22,10 +22,13 @@ from .config import SearchConfig
 
 class RotationProposal:
     """Draws rotations for an item, preferring angles whose NFPs are already cached: a cold angle
-    costs one NFP per other item, a warm one nothing."""
+    costs one NFP per other item, a warm one nothing. While `explore` is off (the driver turns it
+    off when NFPs have taken more than their share of the time), only angles already used are
+    drawn."""
 
     def __init__(self, inst: Instance, cfg: SearchConfig):
         self.inst, self.cfg = inst, cfg
+        self.explore = True
         self.allowed = [inst.allowed_rotations(k) for k in range(len(inst.items))]
         self.used: list[list[float]] = [[] for _ in inst.items]
         self.aligned = [self._aligned(k) for k in range(len(inst.items))]
@@ -49,10 +52,12 @@ class RotationProposal:
         if current is not None and u < cfg.keep_rotation:
             return current
         u -= cfg.keep_rotation
+        if not self.explore and self.used[k]:
+            return self.used[k][int(rng.integers(len(self.used[k])))]
         if current is not None and u < cfg.nudge_rotation and len(allowed) > 1:
             i = int(np.argmin(np.abs((allowed - current + 180.0) % 360.0 - 180.0)))
             step = int(rng.integers(1, cfg.nudge_bins + 1)) * (1 if rng.random() < 0.5 else -1)
-            return float(allowed[(i + step) % len(allowed)])
+            return self._remember(k, float(allowed[(i + step) % len(allowed)]))
         u -= cfg.nudge_rotation
         if u < cfg.aligned_rotation:
             return self._remember(k, self.aligned[k][int(rng.integers(len(self.aligned[k])))])

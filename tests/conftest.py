@@ -1,9 +1,13 @@
 import json
 import math
+import os
 from pathlib import Path
 
 import numpy as np
 import pytest
+
+# every accepted layout is verified during tests (subprocesses inherit this)
+os.environ["HYBRIDNEST_CHECKS"] = "1"
 
 ROOT = Path(__file__).resolve().parent.parent
 EXAMPLES = ROOT / "examples"

@@ -65,6 +65,10 @@ def test_verify_flags_overlap_and_misreport(small_kit, tmp_path):
     good.write_text(json.dumps(d))
     r = run_cli("verify", small_kit, good)
     assert r.returncode == 1 and "reported occupancy" in r.stdout
+    d["placements"] = d["placements"][1:]
+    good.write_text(json.dumps(d))
+    r = run_cli("verify", small_kit, good)
+    assert r.returncode == 1 and "placements, needs" in r.stdout
 
 
 def test_spacing_is_kept():
@@ -96,3 +100,16 @@ def test_signal_writes_valid_solution(small_kit, tmp_path, sig, code):
     sol = load_solution(inst, out)
     assert sol.problems() == []
     assert run_cli("verify", small_kit, out).returncode == 0
+
+
+@pytest.mark.parametrize("items", [
+    [{"id": "only", "outline": [[0, 0], [30, 0], [30, 10], [0, 20]]}],
+    [{"id": "pair", "outline": [[0, 0], [30, 0], [30, 10], [10, 10], [10, 30], [0, 30]], "quantity": 2}],
+    [{"id": "fixed", "outline": [[0, 0], [20, 0], [0, 10]], "rotations": [45], "quantity": 3}],
+])
+def test_small_and_degenerate_kits(items):
+    inst = load_instance({"name": "tiny", "items": items})
+    sol = solve(inst, moves=30, workers=1)
+    assert sol.problems() == [] and 0 < sol.occupancy <= 1
+    if "rotations" in items[0]:
+        assert all(p["rotation"] == 45.0 for p in sol.placements)
