@@ -108,6 +108,27 @@ def load_solution(inst: Instance, path: str | Path) -> Solution:
     return solution_from_dict(inst, d, str(path))
 
 
+def check_solution_file(inst: Instance, path: str | Path) -> tuple[Solution | None, list[str]]:
+    """Independent check of a solution file: every copy placed, no overlap or spacing breach,
+    and the reported width, height and occupancy match the placements. Unreadable files raise
+    InputError."""
+    try:
+        sol = load_solution(inst, path)
+    except SolutionMismatch as e:
+        return None, [str(e)]
+    raw = json.loads(Path(path).read_text())
+    problems = [f"{path}: {p}" for p in sol.problems()]
+    for key, value in (("width", sol.width), ("height", sol.height), ("occupancy", sol.occupancy)):
+        if key in raw:
+            try:
+                ok = abs(float(raw[key]) - value) <= 1e-6 * max(abs(value), 1e-12) + 1e-6
+            except (TypeError, ValueError):
+                ok = False
+            if not ok:
+                problems.append(f"{path}: reported {key} {raw[key]!r} but the placements give {value:.9g}")
+    return sol, problems
+
+
 def write_atomic(path: str | Path, data: str | bytes) -> None:
     """Write via a temporary file and rename, so a reader never sees half a file."""
     path = Path(path)

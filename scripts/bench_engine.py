@@ -26,7 +26,7 @@ ROOT = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(ROOT))
 sys.path.insert(0, str(ROOT / "scripts"))
 
-import gshhs  # noqa: E402
+from hybridnest import gshhs  # noqa: E402
 from hybridnest import load_instance, solve  # noqa: E402
 from hybridnest.forbidden import best_placement  # noqa: E402
 from hybridnest.geometry import oriented, signed_area  # noqa: E402
@@ -38,7 +38,7 @@ from search.proposals import RotationProposal, construct  # noqa: E402
 
 def land_shapes(count: int) -> list[np.ndarray]:
     out = []
-    for ring in gshhs.land_rings("i", min_points=60):
+    for ring in (r.points for r in gshhs.land_rings("i", min_points=60)):
         s = gshhs.simplified(ring, max_vertices=200)
         if s is not None and 40 <= len(s) <= 200:
             s = oriented(s - s.mean(0), ccw=True)

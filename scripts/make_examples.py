@@ -12,8 +12,8 @@ from pathlib import Path
 
 import numpy as np
 
-sys.path.insert(0, str(Path(__file__).resolve().parent))
-import gshhs  # noqa: E402
+sys.path.insert(0, str(Path(__file__).resolve().parent.parent))
+from hybridnest import gshhs  # noqa: E402
 
 OUT = Path(__file__).resolve().parent.parent / "examples"
 
@@ -42,7 +42,7 @@ def u_board(w, h, t):
 
 def land(count: int, seed: int, size: float = 40.0) -> list:
     rng = np.random.default_rng(seed)
-    rings = [r for r in gshhs.land_rings("i", min_points=60)]
+    rings = [r.points for r in gshhs.land_rings("i", min_points=60)]
     picks = []
     for idx in rng.permutation(len(rings)):
         s = gshhs.simplified(rings[idx], max_vertices=120)

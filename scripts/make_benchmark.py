@@ -1,0 +1,48 @@
+"""Write the P4 and P8 benchmark kits (seed §3): 15 kits each, polygons drawn from the dataset's
+test split only, free rotation, no spacing.
+
+    hybridnest dataset build --out data/polygons.npz
+    python scripts/make_benchmark.py data/polygons.npz --out benchmarks
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+from pathlib import Path
+
+import numpy as np
+
+sys.path.insert(0, str(Path(__file__).resolve().parent.parent))
+from hybridnest.dataset import PolygonDataset  # noqa: E402
+
+TIERS = {"p4": 4, "p8": 8}
+KITS = 15
+SEED = 2026
+MIN_VERTICES = 12      # the benchmark's outlines are the dataset's less trivial ones
+SIZE = 10.0            # linear scale of a unit-area-factor polygon
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser()
+    ap.add_argument("npz")
+    ap.add_argument("--out", default="benchmarks")
+    args = ap.parse_args()
+    d = PolygonDataset(args.npz)
+    rng = np.random.default_rng(SEED)
+    for tier, n in TIERS.items():
+        folder = Path(args.out) / tier
+        folder.mkdir(parents=True, exist_ok=True)
+        for k in range(KITS):
+            name = f"{tier}_{k:02d}"
+            inst = d.sample_kit(rng, "test", n, min_vertices=MIN_VERTICES, size=SIZE, name=name)
+            doc = {"name": name, "units": "", "spacing": 0.0,
+                   "items": [{"id": it.id, "outline": it.outline.tolist()} for it in inst.items]}
+            (folder / f"{name}.json").write_text(json.dumps(doc) + "\n")
+    print(f"wrote {KITS} kits per tier {list(TIERS)} under {args.out}/ from {args.npz} "
+          f"(checksum {d.checksum[:16]}, seed {SEED})")
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,59 @@
+"""`hybridnest bench`: a 2-kit, 1-seed, few-second run of both solvers, resume and tables."""
+
+import csv
+import importlib.util
+import subprocess
+import sys
+
+import pytest
+
+from conftest import EXAMPLES
+from hybridnest import bench
+
+
+def run_cli(*args, cwd):
+    return subprocess.run([sys.executable, "-m", "hybridnest", *args], capture_output=True, text=True, cwd=cwd)
+
+
+def test_bench_smoke_and_resume(tmp_path):
+    solvers = "hybridnest,sparrow-grid"
+    if importlib.util.find_spec("spyrrow") is None:
+        solvers = "hybridnest"  # the Sparrow half needs the [baseline] extra
+    kits = [str(EXAMPLES / "pcb4.json"), str(EXAMPLES / "rot90.json")]
+    out = tmp_path / "r.csv"
+    p = run_cli("bench", *kits, "--budget", "2s", "--seeds", "1", "--solvers", solvers, "--out", str(out),
+                cwd=tmp_path)
+    assert p.returncode == 0, p.stderr
+    rows = list(csv.DictReader(out.open()))
+    assert len(rows) == 2 * len(solvers.split(","))
+    assert all(r["valid"] == "1" and 0.3 < float(r["occupancy"]) < 1 for r in rows)
+    assert "| examples | pcb4 |" in p.stdout
+    if "sparrow-grid" in solvers:
+        assert "| examples | hybridnest | 2 |" in p.stdout
+    # resume: nothing left to run, the same tables come back
+    again = run_cli("bench", *kits, "--budget", "2s", "--seeds", "1", "--solvers", solvers, "--out", str(out),
+                    "--resume", cwd=tmp_path)
+    assert again.returncode == 0 and len(list(csv.DictReader(out.open()))) == len(rows)
+    assert again.stdout.split("\n", 1)[1] == p.stdout.split("\n", 1)[1]
+    # refusing to overwrite, unknown solvers: one-line errors
+    for extra in ([], ["--resume", "--solvers", "nope"]):
+        bad = run_cli("bench", *kits, "--out", str(out), *extra, cwd=tmp_path)
+        assert bad.returncode == 2 and bad.stderr.count("\n") == 1
+
+
+def test_tables_gap_and_failures():
+    rows = []
+    for kit, ours, ref in (("a", [0.80, 0.84], [0.78, 0.79]), ("b", [0.70, None], [0.72, 0.73])):
+        for seed in range(2):
+            for solver, occ in (("hybridnest", ours[seed]), ("sparrow-grid", ref[seed])):
+                rows.append({"tier": "p4", "kit": kit, "seed": str(seed), "solver": solver, "budget_s": "60.0",
+                             "valid": "0" if occ is None else "1", "occupancy": "" if occ is None else str(occ)})
+    md = bench.tables(rows, 60.0)
+    # a: +3.5 pp mean, +5 pp best; b: -2.5 pp mean (one failed run), -3 pp best
+    assert "| p4 | hybridnest | 2 | +0.50 | +1.00 | 1/1 | 1 |" in md
+    assert "| p4 | b | 70.00 | — | 72.00 | 73.00 | 70.00 | 72.50 |" in md
+
+
+def test_unknown_path_is_an_input_error(tmp_path):
+    with pytest.raises(bench.InputError):
+        bench.kit_files([str(tmp_path / "missing")])
