@@ -33,7 +33,8 @@ from hybridnest.geometry import oriented, signed_area  # noqa: E402
 from hybridnest.nfp import Shape, no_fit_polygon  # noqa: E402
 from hybridnest.nfp_cache import NFPCache  # noqa: E402
 from search.config import SearchConfig  # noqa: E402
-from search.proposals import RotationProposal, construct  # noqa: E402
+from hybridnest.construct import construct  # noqa: E402
+from search.proposals import RotationProposal  # noqa: E402
 
 
 def land_shapes(count: int) -> list[np.ndarray]:
@@ -91,7 +92,7 @@ def bench_move(name: str, moves: int = 300) -> float:
     cfg = SearchConfig()
     rng = np.random.default_rng(0)
     cache = NFPCache(inst)
-    layout = construct(inst, cache, RotationProposal(inst, cfg), rng)
+    layout = construct(inst, cache, RotationProposal(inst, cfg).draw, rng)
     n = len(inst.copies)
     for c in range(n):  # warm every NFP the timed moves will need
         best_placement(inst, cache, layout, c, float(layout.rotation[c]), rng)

@@ -15,6 +15,7 @@ from typing import Callable
 import numpy as np
 
 from hybridnest.constants import DEBUG_CHECKS
+from hybridnest.construct import construct
 from hybridnest.instance import Instance
 from hybridnest.layout import Layout, bounding_box
 from hybridnest.nfp_cache import NFPCache
@@ -22,7 +23,7 @@ from hybridnest.verify import layout_problems
 
 from .config import SearchConfig
 from .elite_buffer import EliteBuffer
-from .proposals import RotationProposal, construct, relocate, ruin_and_recreate
+from .proposals import RotationProposal, relocate, ruin_and_recreate
 
 
 def box_area(inst: Instance, layout: Layout) -> float:
@@ -78,7 +79,7 @@ def run_worker(inst: Instance, seed: int, worker: int, budget_s: float | None, m
         if len(elite) and rng.random() < cfg.elite_rate or (res.episodes == 0 and len(elite)):
             layout = elite.sample(rng)
         else:
-            layout = construct(inst, cache, rotations, rng)
+            layout = construct(inst, cache, rotations.draw, rng)
         area = box_area(inst, layout)
         best_area, best_layout = area, layout
         for _ in range(cfg.episode_moves):
@@ -109,7 +110,7 @@ def run_worker(inst: Instance, seed: int, worker: int, budget_s: float | None, m
         res.episodes += 1
         elite.add(total / best_area, best_layout)
     if res.layout is None:  # stopped before any move: a constructive layout still answers
-        res.layout = construct(inst, cache, rotations, rng)
+        res.layout = construct(inst, cache, rotations.draw, rng)
         res.occupancy = total / box_area(inst, res.layout)
     res.nfps, res.wall_s, res.elites = cache.computed, time.perf_counter() - t0, elite.entries()[:4]
     return res

@@ -11,9 +11,10 @@ from __future__ import annotations
 
 import numpy as np
 
+from hybridnest.construct import insert_copies
 from hybridnest.forbidden import best_placement
-from hybridnest.instance import Instance
 from hybridnest.geometry import min_area_rect_angle
+from hybridnest.instance import Instance
 from hybridnest.layout import Layout, copy_boxes
 from hybridnest.nfp_cache import NFPCache
 
@@ -75,37 +76,6 @@ class RotationProposal:
         return a
 
 
-def _insert(inst: Instance, cache: NFPCache, rotations: RotationProposal, layout: Layout,
-            order, present: np.ndarray, rng: np.random.Generator, tries: int,
-            has_rotation: bool) -> float | None:
-    """Put the copies of `order` back one by one at their least-box point of ∂F (against the
-    copies flagged in `present`, which grows); rotations are proposed from the copies' current
-    ones when `has_rotation`. Returns the final box area, None on failure."""
-    area = None
-    for c in order:
-        c = int(c)
-        for _ in range(tries):
-            rot = rotations.draw(inst.copies[c], float(layout.rotation[c]) if has_rotation else None, rng)
-            p = best_placement(inst, cache, layout, c, rot, rng, present)
-            if p is not None:
-                break
-        else:
-            return None
-        layout.rotation[c], layout.translation[c], area = rot, p.translation, p.area
-        present[c] = True
-    return area
-
-
-def construct(inst: Instance, cache: NFPCache, rotations: RotationProposal,
-              rng: np.random.Generator) -> Layout:
-    """Random order and rotations; each copy goes to the least-box point of ∂F."""
-    n = len(inst.copies)
-    layout = Layout(np.zeros(n), np.zeros((n, 2)))
-    while _insert(inst, cache, rotations, layout, rng.permutation(n), np.zeros(n, bool), rng, 8, False) is None:
-        pass
-    return layout
-
-
 def pick_copy(inst: Instance, layout: Layout, cfg: SearchConfig, rng: np.random.Generator) -> int:
     """A random copy, biased to those defining the bounding box: moving them can shrink it."""
     n = len(inst.copies)
@@ -145,7 +115,7 @@ def ruin_and_recreate(inst: Instance, cache: NFPCache, rotations: RotationPropos
     out = layout.copy()
     present = np.ones(n, bool)
     present[lifted] = False
-    new_area = _insert(inst, cache, rotations, out, rng.permutation(lifted), present, rng, 1, True)
+    new_area = insert_copies(inst, cache, rotations.draw, out, rng.permutation(lifted), present, rng, 1, True)
     if new_area is None or new_area > area * (1 + 1e-12):
         return None
     return out, new_area

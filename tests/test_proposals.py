@@ -8,7 +8,8 @@ from hybridnest.nfp_cache import NFPCache
 from hybridnest.verify import layout_problems
 from search.config import SearchConfig
 from search.driver import box_area
-from search.proposals import RotationProposal, construct, ruin_and_recreate
+from hybridnest.construct import construct
+from search.proposals import RotationProposal, ruin_and_recreate
 
 from conftest import EXAMPLES
 
@@ -26,7 +27,7 @@ def test_ruin_and_recreate_is_valid_and_never_worse():
     rng = np.random.default_rng(0)
     cache = NFPCache(inst)
     rotations = RotationProposal(inst, cfg)
-    layout = construct(inst, cache, rotations, rng)
+    layout = construct(inst, cache, rotations.draw, rng)
     area = box_area(inst, layout)
     accepted = 0
     for _ in range(40):

@@ -1,0 +1,149 @@
+"""The L2I environment and the PoT actor-critic: shapes, log-probabilities, ∂F placements,
+the max-reward, checkpoints, and a smoke training that resumes exactly."""
+
+import csv
+
+import numpy as np
+import pytest
+import torch
+
+from conftest import EXAMPLES, star
+from hybridnest import load_instance
+from hybridnest.env import NFP_TOKENS, PATCH, KitSource, NestingEnv, VecEnv
+from hybridnest.instance import Instance, Item
+from hybridnest.verify import layout_problems
+from policy.actor_critic import ActorCritic, boundary_batch, load_policy, observation_batch, save_policy
+from policy.ppo import Args, train
+
+torch.set_num_threads(1)
+
+
+def star_kit(n: int, seed: int) -> Instance:
+    """n star polygons with different vertex counts (5 .. 40)."""
+    return Instance(f"stars{n}-{seed}", tuple(Item(f"s{k}", star(5 + (7 * k + seed) % 36, seed * 10 + k))
+                                               for k in range(n)))
+
+
+@pytest.fixture(scope="module")
+def model():
+    torch.manual_seed(0)
+    return ActorCritic().eval()
+
+
+def test_shapes_for_2_to_8_polygons(model):
+    envs = [NestingEnv(10) for _ in range(3)]
+    obs = [e.reset(star_kit(n, n), n) for e, n in zip(envs, (2, 5, 8))]
+    ob = observation_batch(obs)
+    assert ob["contours"].shape[:2] == (3, 8) and ob["mask"].sum(1).tolist() == [2, 5, 8]
+    with torch.no_grad():
+        h = model.represent_polygons(ob["contours"], ob["mask"], ob["scalars"])
+        s1 = model.stage1(h, ob["mask"])
+        v = model.value(h, ob["mask"], ob["scalars"])
+    assert h.shape == (3, 8, model.cfg.embed_dim) and v.shape == (3,)
+    assert s1.item_logits.shape == (3, 8) and s1.rotation_logits.shape == (3, 8, model.cfg.rotation_bins)
+    # padded polygons can never be chosen
+    assert torch.all(torch.softmax(s1.item_logits, -1)[0, 2:] == 0)
+    bounds = [e.boundary(0, 5) for e in envs]
+    bb = boundary_batch(bounds)
+    with torch.no_grad():
+        place = model.stage2(h, ob["mask"], torch.zeros(3, dtype=torch.long), torch.full((3,), 5), **bb)
+    assert place.shape == (3, NFP_TOKENS * model.cfg.subregions)
+    probs = torch.softmax(place, -1).view(3, NFP_TOKENS, PATCH)
+    assert torch.all(probs[~bb["nfp_valid"]] == 0)
+
+
+def test_log_prob_is_the_sum_of_the_three_heads(model):
+    env = NestingEnv(10)
+    ob = observation_batch([env.reset(star_kit(4, 1), 0)])
+    bb = boundary_batch([env.boundary(2, 100)])
+    batch = {**ob, **bb, "item": torch.tensor([2]), "rotation": torch.tensor([100]), "place": torch.tensor([7])}
+    with torch.no_grad():
+        out = model.evaluate(batch)
+        h = model.represent_polygons(ob["contours"], ob["mask"], ob["scalars"])
+        s1 = model.stage1(h, ob["mask"])
+        pl = model.stage2(h, ob["mask"], batch["item"], batch["rotation"], **bb)
+    manual = (torch.log_softmax(s1.item_logits, -1)[0, 2] + torch.log_softmax(s1.rotation_logits[0, 2], -1)[100]
+              + torch.log_softmax(pl[0], -1)[7])
+    assert torch.allclose(out["logp"], out["logp_item"] + out["logp_rot"] + out["logp_place"])
+    assert torch.allclose(out["logp"][0], manual, atol=1e-5)
+
+
+@pytest.mark.parametrize("kit", ["pcb4", "holes", "land4"])
+def test_stage2_points_are_collision_free_touching_placements(kit):
+    inst = load_instance(EXAMPLES / f"{kit}.json")
+    env = NestingEnv(40)
+    env.reset(inst, 3)
+    rng = np.random.default_rng(0)
+    moved = 0
+    for _ in range(40):
+        c, k = int(rng.integers(len(inst.copies))), int(rng.integers(720))
+        b = env.boundary(c, k)
+        valid_points = np.flatnonzero(np.repeat(b.valid, PATCH))
+        before = env.layout.copy()
+        env.place(int(rng.choice(valid_points)))
+        assert not layout_problems(inst, env.layout)
+        moved += not np.array_equal(before.translation, env.layout.translation)
+    assert moved >= 30   # the verifier rejects (and the env skips) only rare rounding cases
+
+
+def test_max_reward_pays_only_new_peaks():
+    env = NestingEnv(30)
+    obs = env.reset(load_instance(EXAMPLES / "pcb4.json"), 1)
+    start = best = obs.occupancy
+    rng = np.random.default_rng(2)
+    total, done = 0.0, False
+    while not done:
+        env.boundary(int(rng.integers(4)), int(rng.choice([360, 359, 361, 180, 540])))
+        reward, done = env.place(int(rng.integers(NFP_TOKENS * PATCH)))
+        occ = env.occupancy
+        assert reward >= 0.0
+        assert reward == pytest.approx(max(0.0, occ - best), abs=1e-15)
+        best = max(best, occ)
+        total += reward
+    assert total == pytest.approx(best - start) and env.observe().scalars[1] == pytest.approx(best)
+
+
+def test_vec_env_workers_match_in_process():
+    kits = [star_kit(3, s) for s in range(4)]
+    seeds = [[0, s] for s in range(4)]
+    a, b = VecEnv(4, 1, 5), VecEnv(4, 2, 5)
+    try:
+        oa, ob = a.reset(kits, seeds), b.reset(kits, seeds)
+        assert all(np.array_equal(x.contours, y.contours) for x, y in zip(oa, ob))
+        acts = [(0, 10), (1, 300), (2, 359), (0, 0)]
+        ba, bb = a.boundary(acts), b.boundary(acts)
+        assert all(np.array_equal(x.points, y.points) for x, y in zip(ba, bb))
+        ra, rb = a.place([3, 50, 7, 0]), b.place([3, 50, 7, 0])
+        assert [r[0] for r in ra] == [r[0] for r in rb]
+    finally:
+        b.close()
+
+
+def test_checkpoint_round_trip(model, tmp_path):
+    env = NestingEnv(10)
+    ob = observation_batch([env.reset(star_kit(3, 4), 0)])
+    save_policy(model, tmp_path / "m.pt")
+    loaded, _ = load_policy(tmp_path / "m.pt")
+    loaded.eval()
+    with torch.no_grad():
+        a = model.stage1(model.represent_polygons(**ob), ob["mask"]).rotation_logits
+        b = loaded.stage1(loaded.represent_polygons(**ob), ob["mask"]).rotation_logits
+    assert torch.equal(a, b)
+
+
+def test_smoke_training_resumes_exactly(tmp_path):
+    args = Args(total_steps=3 * 2 * 6, num_envs=2, env_workers=1, episode_steps=6, warmup_steps=2,
+                minibatch_size=4, update_epochs=2, adv_filter=0.0)
+    kits = KitSource([load_instance(EXAMPLES / "pcb4.json"), star_kit(3, 9)])
+    straight = train(args, kits, tmp_path / "a.pt", log=lambda _: None)
+    train(args, kits, tmp_path / "b.pt", log=lambda _: None, stop_after_updates=1)
+    assert torch.load(tmp_path / "b.pt", weights_only=False)["update"] == 1
+    resumed = train(args, kits, tmp_path / "b.pt", resume=tmp_path / "b.pt", log=lambda _: None)
+    sa = torch.load(straight, weights_only=False)["model"]
+    sb = torch.load(resumed, weights_only=False)["model"]
+    assert all(torch.equal(sa[k], sb[k]) for k in sa)
+    rows = list(csv.DictReader(open(str(resumed) + ".csv")))
+    assert [int(r["update"]) for r in rows] == [0, 1, 2]
+    assert all(float(r["entropy_item"]) > 0 and float(r["env_steps_per_s"]) > 0 for r in rows)
+    model, ckpt = load_policy(resumed)
+    assert ckpt["update"] == 3 and isinstance(model, ActorCritic)
