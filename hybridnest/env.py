@@ -33,7 +33,7 @@ from .layout import Layout, bounding_box
 from .nfp_cache import NFPCache
 from .verify import placement_problem
 
-CONTOUR_POINTS = 160      # per copy: 16 patch tokens of PATCH points
+CONTOUR_POINTS = 120      # per copy: 12 patch tokens of PATCH points (the model cost grows with it)
 PATCH = 10                # the seed's patch size (= stage-2 subregions per NFP patch)
 NFP_TOKENS = 32           # at most this many ∂F patches in stage 2
 ROTATION_BINS = 720       # the seed's relative rotation bins
@@ -104,6 +104,8 @@ class NestingEnv:
             return float(allowed[k][int(rng.integers(len(allowed[k])))])
 
         self.allowed = allowed
+        # resampling commutes with rigid motions: resample each outline once
+        self.contours = [resample_ring(it.outline, CONTOUR_POINTS) for it in inst.items]
         self.layout = construct(inst, self.cache, draw, np.random.default_rng(seed))
         self.t = 0
         self.occupancy = self._occupancy(self.layout)
@@ -122,9 +124,8 @@ class NestingEnv:
     def observe(self) -> Observation:
         centre, half = self._frame()
         inst, lay = self.inst, self.layout
-        contours = np.stack([
-            resample_ring(rotate(inst.items[k].outline, float(lay.rotation[c])) + lay.translation[c],
-                          CONTOUR_POINTS) for c, k in enumerate(inst.copies)])
+        contours = np.stack([rotate(self.contours[k], float(lay.rotation[c])) + lay.translation[c]
+                             for c, k in enumerate(inst.copies)])
         scalars = np.array([self.t / self.episode_steps, self.best], np.float32)
         return Observation(((contours - centre) / half).astype(np.float32), scalars, self.occupancy)
 

@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import json
 import math
+from functools import cached_property
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -51,16 +52,16 @@ class Instance:
     units: str = ""
     source: str = field(default="", compare=False)
 
-    @property
-    def copies(self) -> list[int]:
+    @cached_property
+    def copies(self) -> tuple[int, ...]:
         """The item index of every copy to place, in order."""
-        return [k for k, it in enumerate(self.items) for _ in range(it.quantity)]
+        return tuple(k for k, it in enumerate(self.items) for _ in range(it.quantity))
 
-    @property
+    @cached_property
     def total_area(self) -> float:
         return sum(it.area * it.quantity for it in self.items)
 
-    @property
+    @cached_property   # asked for by every placement check
     def length_scale(self) -> float:
         """An upper bound on any sensible layout's extent: the sum of copy diameters + spacing."""
         return sum((diameter(it.outline) + self.spacing) * it.quantity for it in self.items)

@@ -31,7 +31,7 @@ def test_jagua_format_with_holes_and_orientations():
         {"id": 1, "demand": 1, "shape": {"type": "polygon", "data": {
             "outer": [[0, 0], [30, 0], [30, 30], [0, 30]], "inner": [[[10, 10], [20, 10], [20, 20], [10, 20]]]}}}]}
     inst = load_instance(d)
-    assert inst.copies == [0, 0, 1]
+    assert inst.copies == (0, 0, 1)
     assert inst.items[0].rotations == (0.0, 180.0)
     assert inst.items[1].rotations is None and len(inst.items[1].holes) == 1
     assert inst.items[1].area == pytest.approx(800.0)
