@@ -71,12 +71,28 @@ class Progress:
             sys.stderr.write("\n")
 
 
+def _instance(args):
+    """The instance file, in strip mode when --strip-height is given."""
+    from .instance import load_instance, with_panel
+    from .panel import Panel
+
+    inst = load_instance(args.instance)
+    if getattr(args, "strip_height", None) is None:
+        return inst
+    if not args.strip_height > 0:
+        raise InputError("--strip-height: must be positive")
+    try:
+        return with_panel(inst, Panel(height=args.strip_height))
+    except InputError as e:
+        raise InputError(f"--strip-height {args.strip_height:g}: {e}") from None
+
+
 def _cmd_solve(args) -> int:
     from .api import solve
     from .instance import load_instance
     from .solution import load_solution
 
-    inst = load_instance(args.instance)
+    inst = _instance(args)
     warm = load_solution(inst, args.warm_start) if args.warm_start else None
     config = None
     if args.config:
@@ -113,7 +129,9 @@ def _cmd_solve(args) -> int:
                 warm_start=warm, config=cfg, out=out, on_progress=progress, stop=stop)
     progress.close()
     if not args.quiet:
-        print(f"{inst.name}: {sol.width:.6g} x {sol.height:.6g} {inst.units}".rstrip()
+        pw, ph = sol.panel
+        panel = "" if (pw, ph) == (sol.width, sol.height) else f" (panel {pw:.6g} x {ph:.6g})"
+        print(f"{inst.name}: {sol.width:.6g} x {sol.height:.6g} {inst.units}".rstrip() + panel
               + f", occupancy {sol.occupancy:.4%}, {sol.stats['moves']} moves in "
               f"{sol.stats['wall_s']:.1f}s -> {out}", file=sys.stderr)
     if got:
@@ -122,10 +140,9 @@ def _cmd_solve(args) -> int:
 
 
 def _cmd_verify(args) -> int:
-    from .instance import load_instance
     from .solution import check_solution_file
 
-    sol, problems = check_solution_file(load_instance(args.instance), args.solution)
+    sol, problems = check_solution_file(_instance(args), args.solution)
     for p in problems:
         print(p)
     if problems:
@@ -173,6 +190,38 @@ def _cmd_bench(args) -> int:
                                log=lambda line: print(line, file=sys.stderr, flush=True))
     print(f"Budget {budget:g}s per run, {args.workers} workers; {bench.machine_line()}; results {out}\n")
     print(bench.tables(rows, budget))
+    return 0
+
+
+def _cmd_import(args) -> int:
+    from .importers import import_kit
+    from .instance import instance_from_dict
+
+    out = Path(args.out)
+    if out.suffix != ".json":
+        raise InputError(f"-o: {out}: expected a .json file name")
+    doc = import_kit(args.files, args.quantity, args.spacing, args.tolerance, args.split, name=out.stem)
+    instance_from_dict(doc, str(out))   # the kit must pass the same checks as any instance
+    from .solution import write_atomic
+
+    out.parent.mkdir(parents=True, exist_ok=True)
+    write_atomic(out, json.dumps(doc, indent=1))
+    holes = sum(len(it.get("holes", [])) for it in doc["items"])
+    print(f"{out}: {len(doc['items'])} boards ({holes} holes), quantity {args.quantity}, spacing {args.spacing:g} mm")
+    return 0
+
+
+def _cmd_export(args) -> int:
+    from .exporters import export
+    from .instance import load_instance
+    from .solution import check_solution_file
+
+    inst = load_instance(args.instance)
+    sol, problems = check_solution_file(inst, args.solution)
+    if problems:
+        raise InputError(f"{args.solution}: not a valid solution of {args.instance}: {problems[0]}")
+    out = export(sol, args.out, rails=args.rails)
+    print(f"{out}: {len(inst.copies)} boards, panel {sol.width:.6g} x {sol.height:.6g} {inst.units}".rstrip())
     return 0
 
 
@@ -237,11 +286,14 @@ def build_parser() -> argparse.ArgumentParser:
     s.add_argument("--warm-start", default=None, help="a solution JSON to start from")
     s.add_argument("--moves", type=int, default=None, help="moves per worker: a deterministic run")
     s.add_argument("--config", default=None, help="search options as JSON (search.config.SearchConfig)")
+    s.add_argument("--strip-height", type=float, default=None,
+                   help="strip mode: fix the panel height, minimize the width")
     s.add_argument("--quiet", action="store_true")
     s.set_defaults(run=_cmd_solve)
     v = sub.add_parser("verify", help="check a solution independently (exit 1 when invalid)")
     v.add_argument("instance")
     v.add_argument("solution")
+    v.add_argument("--strip-height", type=float, default=None, help="the strip height the solve used")
     v.set_defaults(run=_cmd_verify)
     bn = sub.add_parser("bench", help="run solvers on kits x seeds, verify, tabulate (resumable)")
     bn.add_argument("paths", nargs="*", help="instance files or folders of them")
@@ -253,6 +305,20 @@ def build_parser() -> argparse.ArgumentParser:
     bn.add_argument("--resume", action="store_true", help="skip runs already in --out")
     bn.add_argument("--tables-only", action="store_true", help="print the tables of --out, run nothing")
     bn.set_defaults(run=_cmd_bench)
+    im = sub.add_parser("import", help="board outlines from DXF, SVG, GeoJSON or WKT into a kit")
+    im.add_argument("files", nargs="+")
+    im.add_argument("-o", "--out", required=True, help="the kit (instance JSON)")
+    im.add_argument("--quantity", type=int, default=1, help="copies of every board")
+    im.add_argument("--spacing", type=float, default=0.0, help="clearance between boards, mm")
+    im.add_argument("--tolerance", type=float, default=0.01, help="curve flattening tolerance, mm")
+    im.add_argument("--split", action="store_true", help="several disjoint outlines in a file: one item each")
+    im.set_defaults(run=_cmd_import)
+    ex = sub.add_parser("export", help="a solution as DXF, SVG or a placement CSV")
+    ex.add_argument("instance")
+    ex.add_argument("solution")
+    ex.add_argument("-o", "--out", required=True, help="FILE.dxf, FILE.svg or FILE.csv")
+    ex.add_argument("--rails", type=float, default=0.0, help="DXF: rails this wide above and below the panel")
+    ex.set_defaults(run=_cmd_export)
     t = sub.add_parser("train", help="train the PoT policy with PPO (resumable)")
     t.add_argument("--tier", choices=sorted(TIERS), default="p4", help="kit size drawn from the dataset")
     t.add_argument("--steps", type=int, default=None, help="total environment steps (default 1,000,000)")

@@ -8,10 +8,18 @@ from typing import Callable, Iterable
 
 import numpy as np
 
+from .errors import InputError
 from .forbidden import best_placement
 from .instance import Instance
 from .layout import Layout
 from .nfp_cache import NFPCache
+
+CONSTRUCT_ATTEMPTS = 50
+
+
+class NoLayout(InputError):
+    """The constructive heuristic found no layout that fits the panel."""
+
 
 # draw_rotation(item, current rotation or None, rng) -> absolute rotation in degrees
 RotationDraw = Callable[[int, float | None, np.random.Generator], float]
@@ -22,8 +30,8 @@ def insert_copies(inst: Instance, cache: NFPCache, draw_rotation: RotationDraw, 
                   has_rotation: bool) -> float | None:
     """Put the copies of `order` back one by one at their least-box point of ∂F (against the
     copies flagged in `present`, which grows); rotations are drawn from the copies' current ones
-    when `has_rotation`. Returns the final box area, None on failure."""
-    area = None
+    when `has_rotation`. Returns the final panel cost, None on failure."""
+    cost = None
     for c in order:
         c = int(c)
         for _ in range(tries):
@@ -33,17 +41,19 @@ def insert_copies(inst: Instance, cache: NFPCache, draw_rotation: RotationDraw, 
                 break
         else:
             return None
-        layout.rotation[c], layout.translation[c], area = rot, p.translation, p.area
+        layout.rotation[c], layout.translation[c], cost = rot, p.translation, p.cost
         present[c] = True
-    return area
+    return cost
 
 
 def construct(inst: Instance, cache: NFPCache, draw_rotation: RotationDraw,
               rng: np.random.Generator) -> Layout:
-    """Random order and rotations; each copy goes to the least-box point of ∂F."""
+    """Random order and rotations; each copy goes to the least-cost point of ∂F. Raises
+    NoLayout when CONSTRUCT_ATTEMPTS orders all fail (only a tight panel bound can do that)."""
     n = len(inst.copies)
     layout = Layout(np.zeros(n), np.zeros((n, 2)))
-    while insert_copies(inst, cache, draw_rotation, layout, rng.permutation(n), np.zeros(n, bool),
-                        rng, 8, False) is None:
-        pass
-    return layout
+    for _ in range(CONSTRUCT_ATTEMPTS):
+        if insert_copies(inst, cache, draw_rotation, layout, rng.permutation(n), np.zeros(n, bool),
+                         rng, 8, False) is not None:
+            return layout
+    raise NoLayout(f"no layout of the kit within the panel bounds found in {CONSTRUCT_ATTEMPTS} attempts")

@@ -29,7 +29,7 @@ from .construct import construct
 from .forbidden import forbidden_boundary
 from .geometry import resample_ring, rotate, signed_area
 from .instance import Instance
-from .layout import Layout, bounding_box
+from .layout import Layout, bounding_box, occupancy
 from .nfp_cache import NFPCache
 from .verify import placement_problem
 
@@ -114,8 +114,7 @@ class NestingEnv:
         return self.observe()
 
     def _occupancy(self, layout: Layout) -> float:
-        x0, y0, x1, y1 = bounding_box(self.inst, layout)
-        return self.inst.total_area / ((x1 - x0) * (y1 - y0))
+        return occupancy(self.inst, layout)
 
     def _frame(self) -> tuple[np.ndarray, float]:
         x0, y0, x1, y1 = bounding_box(self.inst, self.layout)

@@ -19,6 +19,7 @@ from .geometry import Ring, from_clipper, resample_ring, rotate, to_clipper
 from .instance import Instance
 from .layout import Layout, copy_boxes
 from .nfp_cache import NFPCache
+from .panel import panel_cost
 from .verify import placement_problem
 
 MAX_CHECKED = 64  # candidates tried, best first, before a move gives up
@@ -54,7 +55,7 @@ def sample_boundary(rings: list[Ring], n: int, rng: np.random.Generator) -> np.n
 @dataclass
 class Placement:
     translation: np.ndarray
-    area: float          # bounding-box area of the layout with the copy placed there
+    cost: float          # panel cost of the layout with the copy placed there (hybridnest.panel)
     gravity: float       # squared distance of the copy's box centre to the others' box centre
 
 
@@ -73,18 +74,19 @@ def _candidates(rings: list[Ring], box: np.ndarray, others: np.ndarray) -> np.nd
     return np.vstack([starts, *extra])
 
 
-def evaluate(points: np.ndarray, box: np.ndarray, others: np.ndarray | None):
-    """Layout box area and gravity of placing a copy whose box (at translation 0) is `box` at each
-    of `points`, next to fixed copies whose joint box is `others` (None when alone)."""
+def evaluate(inst: Instance, points: np.ndarray, box: np.ndarray, others: np.ndarray | None):
+    """Panel cost (the bounding-box area without constraints; inf where the panel is exceeded)
+    and gravity of placing a copy whose box (at translation 0) is `box` at each of `points`,
+    next to fixed copies whose joint box is `others` (None when alone)."""
     x0, y0 = points[:, 0] + box[0], points[:, 1] + box[1]
     x1, y1 = points[:, 0] + box[2], points[:, 1] + box[3]
     if others is None:
-        return (x1 - x0) * (y1 - y0), np.zeros(len(points))
+        return panel_cost(inst.panel, inst.margin, x1 - x0, y1 - y0, inst.length_scale), np.zeros(len(points))
     w = np.maximum(x1, others[2]) - np.minimum(x0, others[0])
     h = np.maximum(y1, others[3]) - np.minimum(y0, others[1])
     cx, cy = (others[0] + others[2]) / 2, (others[1] + others[3]) / 2
     g = ((x0 + x1) / 2 - cx) ** 2 + ((y0 + y1) / 2 - cy) ** 2
-    return w * h, g
+    return panel_cost(inst.panel, inst.margin, w, h, inst.length_scale), g
 
 
 def others_box(inst: Instance, layout: Layout, c: int, present: np.ndarray | None = None):
@@ -100,23 +102,29 @@ def others_box(inst: Instance, layout: Layout, c: int, present: np.ndarray | Non
 def best_placement(inst: Instance, cache: NFPCache, layout: Layout, c: int, rot: float,
                    rng: np.random.Generator, present: np.ndarray | None = None,
                    rings: list[Ring] | None = None) -> Placement | None:
-    """The point of ∂F of least layout box area (ties: nearest the others' centre, then random)."""
+    """The point of ∂F of least panel cost (ties: nearest the others' centre, then random); None
+    when no point of ∂F fits the panel."""
     outline = rotate(inst.items[inst.copies[c]].outline, rot)
     box = np.array([*outline.min(0), *outline.max(0)])
     others = others_box(inst, layout, c, present)
     if others is None:
-        return Placement(np.zeros(2), float((box[2] - box[0]) * (box[3] - box[1])), 0.0)
+        cost = float(evaluate(inst, np.zeros((1, 2)), box, None)[0][0])
+        return Placement(np.zeros(2), cost, 0.0) if np.isfinite(cost) else None
     if rings is None:
         rings = forbidden_boundary(inst, cache, layout, c, rot, present)
     if not rings:
         return None
     pts = _candidates(rings, box, others)
-    area, grav = evaluate(pts, box, others)
-    # best area, then least gravity, then random; each pick must pass the verifier's own test
+    cost, grav = evaluate(inst, pts, box, others)
+    ok = np.isfinite(cost)
+    if not ok.any():
+        return None
+    pts, cost, grav = pts[ok], cost[ok], grav[ok]
+    # least cost, then least gravity, then random; each pick must pass the verifier's own test
     # on the true outlines (a safety net under Clipper's rounding)
-    order = np.lexsort((rng.random(len(pts)), np.round(grav, 9), np.round(area / area.min(), 9)))
+    order = np.lexsort((rng.random(len(pts)), np.round(grav, 9), np.round(cost / cost.min(), 9)))
     for k in order[:MAX_CHECKED]:
         if placement_problem(inst, layout, c, rot, pts[k], present) is None:
-            return Placement(pts[k].copy(), float(area[k]), float(grav[k]))
+            return Placement(pts[k].copy(), float(cost[k]), float(grav[k]))
     return None
 

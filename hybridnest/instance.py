@@ -9,7 +9,7 @@ from __future__ import annotations
 import json
 import math
 from functools import cached_property
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import Any
 
@@ -18,7 +18,8 @@ import shapely
 
 from .constants import DEFAULT_ROTATION_BINS
 from .errors import InputError
-from .geometry import Ring, diameter, oriented, self_crossing, signed_area
+from .geometry import Ring, diameter, oriented, rotate, self_crossing, signed_area
+from .panel import Panel
 
 NATIVE_KEYS = {"name", "units", "spacing", "rotation_bins", "items", "panel", "margin", "strip_height"}
 NATIVE_ITEM_KEYS = {"id", "outline", "holes", "quantity", "rotations"}
@@ -51,6 +52,8 @@ class Instance:
     rotation_bins: int = DEFAULT_ROTATION_BINS
     units: str = ""
     source: str = field(default="", compare=False)
+    panel: Panel = Panel()
+    margin: float = 0.0
 
     @cached_property
     def copies(self) -> tuple[int, ...]:
@@ -184,7 +187,41 @@ def _parse_native(d: dict) -> Instance:
     bins = d.get("rotation_bins", DEFAULT_ROTATION_BINS)
     if isinstance(bins, bool) or not isinstance(bins, int) or bins < 1:
         _fail("rotation_bins", f"expected a whole number >= 1, got {json.dumps(bins)[:40]}")
-    return Instance(str(d.get("name", "instance")), tuple(items), spacing, bins, str(d.get("units", "")))
+    margin = _number(d.get("margin", 0.0), "margin")
+    if margin < 0:
+        _fail("margin", f"must be >= 0, got {margin}")
+    panel = _panel(d.get("panel"), d.get("strip_height"))
+    return Instance(str(d.get("name", "instance")), tuple(items), spacing, bins, str(d.get("units", "")),
+                    panel=panel, margin=margin)
+
+
+PANEL_KEYS = {"min_width", "max_width", "min_height", "max_height", "height"}
+
+
+def _panel(d: Any, strip_height: Any) -> Panel:
+    """`panel: {min_width, max_width, min_height, max_height}` or `{height}` (strip mode), or the
+    jagua-rs `strip_height`."""
+    if d is None:
+        d = {}
+    if not isinstance(d, dict):
+        _fail("panel", "expected an object like {\"max_width\": 300, \"max_height\": 250}")
+    _unknown(d, PANEL_KEYS, "panel")
+    vals = {k: _number(v, f"panel {k}") for k, v in d.items()}
+    if strip_height is not None:
+        if "height" in vals:
+            _fail("strip_height", "given twice (also as panel height)")
+        vals["height"] = _number(strip_height, "strip_height")
+    for k, v in vals.items():
+        if v < 0 or (k != "height" and k.startswith("min") and not math.isfinite(v)):
+            _fail(f"panel {k}", f"must be a finite number >= 0, got {v}")
+        if v == 0 and (k.startswith("max") or k == "height"):
+            _fail(f"panel {k}", "must be positive")
+    if "height" in vals and set(vals) - {"height"}:
+        _fail("panel", "a fixed height (strip mode) excludes min/max bounds")
+    for a, b in (("min_width", "max_width"), ("min_height", "max_height")):
+        if a in vals and b in vals and vals[a] > vals[b]:
+            _fail("panel", f"{a} {vals[a]} is larger than {b} {vals[b]}")
+    return Panel(**vals)
 
 
 def _parse_jagua(d: dict) -> Instance:
@@ -205,7 +242,39 @@ def _parse_jagua(d: dict) -> Instance:
                            _quantity(it.get("demand", 1), f"{where} demand"),
                            _rotations(orient if orient != [] else [0.0], f"{where} allowed_orientations"),
                            where))
-    return Instance(str(d.get("name", "instance")), tuple(items))
+    return Instance(str(d.get("name", "instance")), tuple(items), panel=_panel(None, d.get("strip_height")))
+
+
+def _check_fit(inst: Instance) -> None:
+    """An item that cannot fit the panel in any allowed rotation, or a kit larger than the
+    panel, is an input error (DESIGN §2), found before any search."""
+    room_w, room_h = inst.panel.room(inst.margin)
+    if room_w <= 0 or room_h <= 0:
+        _fail("margin", f"{inst.margin} leaves no room in the panel")
+    if not inst.panel.bounded:
+        return
+    slack = 1e-9 * inst.length_scale
+    for k, it in enumerate(inst.items):
+        best = None
+        for a in inst.allowed_rotations(k):
+            r = rotate(it.outline, float(a))
+            w, h = np.ptp(r[:, 0]), np.ptp(r[:, 1])
+            if w <= room_w + slack and h <= room_h + slack:
+                break
+            best = (w, h) if best is None or w * h < best[0] * best[1] else best
+        else:
+            _fail(f"item {it.id!r}", f"can never fit the panel: {best[0]:.6g} x {best[1]:.6g} at best, "
+                                     f"room {room_w:.6g} x {room_h:.6g} (panel minus margins)")
+    if math.isfinite(room_w) and inst.total_area > room_w * room_h * (1 + 1e-12):
+        _fail("panel", f"the items' area {inst.total_area:.6g} exceeds the panel's room {room_w * room_h:.6g}")
+
+
+def with_panel(inst: Instance, panel: Panel | None = None, margin: float | None = None) -> Instance:
+    """The instance with another panel or margin (e.g. `--strip-height`), checked to fit."""
+    out = replace(inst, panel=inst.panel if panel is None else panel,
+                  margin=inst.margin if margin is None else margin)
+    _check_fit(out)
+    return out
 
 
 def instance_from_dict(d: Any, source: str = "") -> Instance:
@@ -221,7 +290,9 @@ def instance_from_dict(d: Any, source: str = "") -> Instance:
     dup = next((i for i in ids if ids.count(i) > 1), None)
     if dup is not None:
         _fail(f"item {dup!r}", "id is used twice")
-    return Instance(inst.name, inst.items, inst.spacing, inst.rotation_bins, inst.units, source)
+    inst = replace(inst, source=source)
+    _check_fit(inst)
+    return inst
 
 
 def load_instance(path: str | Path | dict) -> Instance:
@@ -246,8 +317,12 @@ def load_instance(path: str | Path | dict) -> Instance:
 
 def instance_to_dict(inst: Instance) -> dict:
     """The native JSON form (outlines as stored: CCW, holes CW)."""
+    panel = {k: v for k, v in vars(inst.panel).items() if v is not None and v not in (0.0, math.inf)}
+    extra = {"panel": panel} if panel else {}
+    if inst.margin:
+        extra["margin"] = inst.margin
     return {"name": inst.name, "units": inst.units, "spacing": inst.spacing,
-            "rotation_bins": inst.rotation_bins,
+            "rotation_bins": inst.rotation_bins, **extra,
             "items": [{"id": it.id, "outline": it.outline.tolist(),
                        "holes": [h.tolist() for h in it.holes], "quantity": it.quantity,
                        "rotations": None if it.rotations is None else list(it.rotations)}

@@ -8,6 +8,7 @@ import numpy as np
 
 from .geometry import min_area_rect_angle, rotate, rotation_matrix
 from .instance import Instance
+from .panel import panel_cost, panel_size
 
 
 @dataclass
@@ -42,9 +43,23 @@ def bounding_box(inst: Instance, layout: Layout) -> np.ndarray:
     return np.array([b[:, 0].min(), b[:, 1].min(), b[:, 2].max(), b[:, 3].max()])
 
 
-def occupancy(inst: Instance, layout: Layout) -> float:
+def panel_dims(inst: Instance, layout: Layout) -> tuple[float, float]:
+    """The panel around the layout (hybridnest.panel): its box grown by the margin, padded to
+    the minimum sizes; in strip mode the fixed height."""
     x0, y0, x1, y1 = bounding_box(inst, layout)
-    return inst.total_area / max((x1 - x0) * (y1 - y0), 1e-300)
+    pw, ph = panel_size(inst.panel, inst.margin, x1 - x0, y1 - y0)
+    return float(pw), float(ph)
+
+
+def layout_cost(inst: Instance, layout: Layout) -> float:
+    """What the search minimizes: the panel area (inf when the layout does not fit the panel)."""
+    x0, y0, x1, y1 = bounding_box(inst, layout)
+    return float(panel_cost(inst.panel, inst.margin, x1 - x0, y1 - y0, inst.length_scale))
+
+
+def occupancy(inst: Instance, layout: Layout) -> float:
+    pw, ph = panel_dims(inst, layout)
+    return inst.total_area / max(pw * ph, 1e-300)
 
 
 def rotated_whole(inst: Instance, layout: Layout, degrees: float) -> Layout:
@@ -57,19 +72,19 @@ def best_whole_rotation(inst: Instance, layout: Layout) -> Layout:
     """Turn the whole layout to (near) its minimum-area enclosing rectangle (rotating calipers on
     the hull of all outlines), snapped to the rotation grid, when every item rotates freely.
     Returns the input when no grid angle improves it."""
-    if not inst.free_rotation():
+    if not inst.free_rotation() or inst.panel.height is not None:   # strip mode: never turned
         return layout
     pts = np.vstack([placed_rings(inst, layout, c)[0] for c in range(len(layout.rotation))])
     step = 360.0 / inst.rotation_bins
     target = min_area_rect_angle(pts)
-    best, best_occ = layout, occupancy(inst, layout)
+    best, best_cost = layout, layout_cost(inst, layout)
     for quarter in (0.0, 90.0, 180.0, 270.0):
         base = round((target + quarter) / step) * step
         for d in (-step, 0.0, step):
             cand = rotated_whole(inst, layout, base + d)
-            occ = occupancy(inst, cand)
-            if occ > best_occ * (1 + 1e-12):
-                best, best_occ = cand, occ
+            cost = layout_cost(inst, cand)
+            if cost < best_cost * (1 - 1e-12):
+                best, best_cost = cand, cost
     return best
 
 

@@ -17,7 +17,7 @@ import numpy as np
 from .constants import OCCUPANCY_DECIMALS
 from .errors import InputError, SolutionMismatch
 from .instance import Instance
-from .layout import Layout, bounding_box, normalized, occupancy
+from .layout import Layout, bounding_box, normalized, occupancy, panel_dims
 
 FORMAT = "hybridnest-solution/1"
 
@@ -48,9 +48,16 @@ class Solution:
         return [{"item": i, "rotation": float(r), "translation": [float(x), float(y)]}
                 for i, r, (x, y) in zip(ids, self.layout.rotation, self.layout.translation)]
 
+    @property
+    def panel(self) -> tuple[float, float]:
+        """Panel width and height: the bounding box plus margins, padded to the panel's minimum
+        sizes; in strip mode the fixed height (hybridnest.panel)."""
+        return panel_dims(self.instance, self.layout)
+
     def to_dict(self) -> dict:
         return {"format": FORMAT, "instance": self.instance.name, "width": self.width,
-                "height": self.height, "occupancy": round(self.occupancy, OCCUPANCY_DECIMALS),
+                "height": self.height, "panel": list(self.panel),
+                "occupancy": round(self.occupancy, OCCUPANCY_DECIMALS),
                 "placements": self.placements, "stats": self.stats}
 
     def to_json(self) -> str:

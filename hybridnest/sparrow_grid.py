@@ -63,12 +63,12 @@ def sparrow_items(inst: Instance):
     return items
 
 
-def run_sparrow(inst: Instance, height: float, seconds: int, seed: int):
+def run_sparrow(inst: Instance, height: float, seconds: int, seed: int, threads: int = 1):
     import spyrrow
 
     sp = spyrrow.StripPackingInstance(inst.name, float(height), sparrow_items(inst))
     cfg = spyrrow.StripPackingConfig(early_termination=False, total_computation_time=int(seconds),
-                                     num_workers=1, seed=int(seed),
+                                     num_workers=int(threads), seed=int(seed),
                                      min_items_separation=inst.spacing or None)
     sol = sp.solve(cfg)
     by_id: dict[str, list] = {}
@@ -86,7 +86,22 @@ def _attempt(inst: Instance, height: float, seconds: int, seed: int) -> Layout |
         return None
 
 
+def strip_run(inst: Instance, budget_s: float, cores: int, seed: int) -> tuple[Solution, dict]:
+    """Strip mode (a fixed panel height): one Sparrow run at that height on all cores."""
+    t0 = time.perf_counter()
+    layout = run_sparrow(inst, inst.panel.height - 2 * inst.margin, max(MIN_RUN_S, int(budget_s)), seed, cores)
+    sol = make_solution(inst, layout)
+    sol.stats = {"solver": "sparrow-strip", "budget_s": budget_s, "wall_s": round(time.perf_counter() - t0, 3),
+                 "cores": cores, "seed": seed, "runs": 1}
+    return sol, sol.stats
+
+
 def grid_search(inst: Instance, budget_s: float, cores: int, seed: int) -> tuple[Solution, dict]:
+    """Strip mode runs Sparrow once at the fixed height; otherwise the seed's height grid."""
+    if inst.panel.height is not None:
+        return strip_run(inst, budget_s, cores, seed)
+    if inst.panel.bounded or inst.margin:
+        raise InputError("sparrow-grid supports free panels and strip mode, not panel bounds or margins")
     t0 = time.perf_counter()
     lo = (min_feasible_height(inst) + 2 * inst.spacing) * (1 + 1e-6) + 1e-9
     hi = max(sum(diameter(it.outline) * it.quantity for it in inst.items), lo * 1.01)

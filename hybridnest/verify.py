@@ -18,6 +18,7 @@ from .constants import VERIFY_TOLERANCE
 from .geometry import _segments_cross, rotate
 from .instance import Instance
 from .layout import Layout, copy_boxes, placed_rings
+from .panel import fits
 
 
 @numba.njit(cache=True)
@@ -117,7 +118,8 @@ def placement_problem(inst: Instance, layout: Layout, c: int, rot: float, t: np.
 
 
 def layout_problems(inst: Instance, layout: Layout) -> list[str]:
-    """Every overlap or spacing breach between copies, as readable lines (empty: valid)."""
+    """Every overlap or spacing breach between copies, and a layout too large for the panel, as
+    readable lines (empty: valid)."""
     tol = VERIFY_TOLERANCE * inst.length_scale
     boxes = copy_boxes(inst, layout)
     rings = [placed_rings(inst, layout, c) for c in range(len(boxes))]
@@ -132,6 +134,12 @@ def layout_problems(inst: Instance, layout: Layout) -> list[str]:
             why = pair_problem(rings[i], rings[j], inst.spacing, tol)
             if why:
                 out.append(f"{names[i]} and {names[j]}: {why}")
+    if inst.panel.bounded:
+        w = float(boxes[:, 2].max() - boxes[:, 0].min())
+        h = float(boxes[:, 3].max() - boxes[:, 1].min())
+        if not fits(inst.panel, inst.margin, w, h, inst.length_scale):
+            room_w, room_h = inst.panel.room(inst.margin)
+            out.append(f"the layout ({w:.9g} x {h:.9g}) exceeds the panel's room ({room_w:.9g} x {room_h:.9g})")
     return out
 
 

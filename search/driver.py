@@ -17,18 +17,13 @@ import numpy as np
 from hybridnest.constants import DEBUG_CHECKS
 from hybridnest.construct import construct
 from hybridnest.instance import Instance
-from hybridnest.layout import Layout, bounding_box
+from hybridnest.layout import Layout, layout_cost
 from hybridnest.nfp_cache import NFPCache
 from hybridnest.verify import layout_problems
 
 from .config import SearchConfig
 from .elite_buffer import EliteBuffer
 from .proposals import RotationProposal, relocate, ruin_and_recreate
-
-
-def box_area(inst: Instance, layout: Layout) -> float:
-    x0, y0, x1, y1 = bounding_box(inst, layout)
-    return float((x1 - x0) * (y1 - y0))
 
 
 @dataclass
@@ -66,8 +61,8 @@ def run_worker(inst: Instance, seed: int, worker: int, budget_s: float | None, m
         for c, k in enumerate(inst.copies):
             if float(warm.rotation[c]) not in rotations.used[k]:
                 rotations.used[k].append(float(warm.rotation[c]))
-        elite.add(total / box_area(inst, warm), warm)
-        res.occupancy, res.layout = total / box_area(inst, warm), warm.copy()
+        elite.add(total / layout_cost(inst, warm), warm)
+        res.occupancy, res.layout = total / layout_cost(inst, warm), warm.copy()
     next_tick = t0 + cfg.share_every_s
 
     def out_of_budget() -> bool:
@@ -80,26 +75,26 @@ def run_worker(inst: Instance, seed: int, worker: int, budget_s: float | None, m
             layout = elite.sample(rng)
         else:
             layout = construct(inst, cache, rotations.draw, rng)
-        area = box_area(inst, layout)
-        best_area, best_layout = area, layout
+        cost = layout_cost(inst, layout)
+        best_cost, best_layout = cost, layout
         for _ in range(cfg.episode_moves):
             if out_of_budget():
                 break
             if moves is None:  # time-based runs only: a fixed move count must not depend on timing
                 rotations.explore = cache.compute_s <= cfg.nfp_time_share * (time.perf_counter() - t0)
             move = ruin_and_recreate if rng.random() < cfg.ruin_rate else relocate
-            step = move(inst, cache, rotations, layout, area, cfg, rng)
+            step = move(inst, cache, rotations, layout, cost, cfg, rng)
             res.moves += 1
             if step is not None:
-                layout, area = step
+                layout, cost = step
                 if DEBUG_CHECKS:
                     problems = layout_problems(inst, layout)
                     assert not problems, f"{move.__name__} made an invalid layout: {problems[0]}"
-                    assert abs(area - box_area(inst, layout)) <= 1e-9 * area, "stale box area"
-                if area < best_area * (1 - 1e-12):
-                    best_area, best_layout = area, layout
-            if total / best_area > res.occupancy * (1 + 1e-12):
-                res.occupancy, res.layout = total / best_area, best_layout.copy()
+                    assert abs(cost - layout_cost(inst, layout)) <= 1e-9 * cost, "stale panel cost"
+                if cost < best_cost * (1 - 1e-12):
+                    best_cost, best_layout = cost, layout
+            if total / best_cost > res.occupancy * (1 + 1e-12):
+                res.occupancy, res.layout = total / best_cost, best_layout.copy()
                 res.time_to_best_s = time.perf_counter() - t0
             now = time.perf_counter()
             if now >= next_tick:
@@ -108,9 +103,9 @@ def run_worker(inst: Instance, seed: int, worker: int, budget_s: float | None, m
                 for occ, lay in hooks.on_tick(res):
                     elite.add(occ, lay)
         res.episodes += 1
-        elite.add(total / best_area, best_layout)
+        elite.add(total / best_cost, best_layout)
     if res.layout is None:  # stopped before any move: a constructive layout still answers
         res.layout = construct(inst, cache, rotations.draw, rng)
-        res.occupancy = total / box_area(inst, res.layout)
+        res.occupancy = total / layout_cost(inst, res.layout)
     res.nfps, res.wall_s, res.elites = cache.computed, time.perf_counter() - t0, elite.entries()[:4]
     return res

@@ -2,7 +2,8 @@
 (DESIGN §6).
 
 A relocate move is one learning-to-improve action (seed §CORL): pick a copy, pick a rotation,
-put the copy at the point of ∂F(i, θ) with the least bounding-box area. A ruin-and-recreate move
+put the copy at the point of ∂F(i, θ) of least panel cost (the bounding-box area when the
+panel is unconstrained). A ruin-and-recreate move
 lifts a few neighbouring copies and puts them back one by one the same way; it escapes the
 plateaus where no single copy can move without enlarging the box.
 """
@@ -88,22 +89,22 @@ def pick_copy(inst: Instance, layout: Layout, cfg: SearchConfig, rng: np.random.
 
 
 def relocate(inst: Instance, cache: NFPCache, rotations: RotationProposal, layout: Layout,
-             area: float, cfg: SearchConfig, rng: np.random.Generator) -> tuple[Layout, float] | None:
-    """One move; returns the new layout and its box area when it is not worse, else None."""
+             cost: float, cfg: SearchConfig, rng: np.random.Generator) -> tuple[Layout, float] | None:
+    """One move; returns the new layout and its panel cost when it is not worse, else None."""
     c = pick_copy(inst, layout, cfg, rng)
     rot = rotations.draw(inst.copies[c], float(layout.rotation[c]), rng)
     p = best_placement(inst, cache, layout, c, rot, rng)
-    if p is None or p.area > area * (1 + 1e-12):
+    if p is None or p.cost > cost * (1 + 1e-12):
         return None
     out = layout.copy()
     out.rotation[c], out.translation[c] = rot, p.translation
-    return out, p.area
+    return out, p.cost
 
 
 def ruin_and_recreate(inst: Instance, cache: NFPCache, rotations: RotationProposal, layout: Layout,
-                      area: float, cfg: SearchConfig, rng: np.random.Generator) -> tuple[Layout, float] | None:
+                      cost: float, cfg: SearchConfig, rng: np.random.Generator) -> tuple[Layout, float] | None:
     """Lift a copy (biased to the box's edge) and its nearest neighbours, reinsert them in random
-    order with fresh rotation proposals; the new layout and box area when not worse, else None."""
+    order with fresh rotation proposals; the new layout and panel cost when not worse, else None."""
     n = len(inst.copies)
     if n < 3:
         return None
@@ -115,7 +116,7 @@ def ruin_and_recreate(inst: Instance, cache: NFPCache, rotations: RotationPropos
     out = layout.copy()
     present = np.ones(n, bool)
     present[lifted] = False
-    new_area = insert_copies(inst, cache, rotations.draw, out, rng.permutation(lifted), present, rng, 1, True)
-    if new_area is None or new_area > area * (1 + 1e-12):
+    new_cost = insert_copies(inst, cache, rotations.draw, out, rng.permutation(lifted), present, rng, 1, True)
+    if new_cost is None or new_cost > cost * (1 + 1e-12):
         return None
-    return out, new_area
+    return out, new_cost

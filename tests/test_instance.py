@@ -26,7 +26,7 @@ def test_native_round_trip():
 
 
 def test_jagua_format_with_holes_and_orientations():
-    d = {"name": "j", "strip_height": 10, "items": [
+    d = {"name": "j", "strip_height": 40, "items": [
         {"id": 0, "demand": 2, "allowed_orientations": [0, 180], "shape": {"type": "simple_polygon", "data": SQ}},
         {"id": 1, "demand": 1, "shape": {"type": "polygon", "data": {
             "outer": [[0, 0], [30, 0], [30, 30], [0, 30]], "inner": [[[10, 10], [20, 10], [20, 20], [10, 20]]]}}}]}
@@ -35,6 +35,7 @@ def test_jagua_format_with_holes_and_orientations():
     assert inst.items[0].rotations == (0.0, 180.0)
     assert inst.items[1].rotations is None and len(inst.items[1].holes) == 1
     assert inst.items[1].area == pytest.approx(800.0)
+    assert inst.panel.height == 40   # strip mode
 
 
 def test_orientation_and_closing_point_normalised():

@@ -7,7 +7,7 @@ from hybridnest.geometry import rotate
 from hybridnest.nfp_cache import NFPCache
 from hybridnest.verify import layout_problems
 from search.config import SearchConfig
-from search.driver import box_area
+from hybridnest.layout import layout_cost
 from hybridnest.construct import construct
 from search.proposals import RotationProposal, ruin_and_recreate
 
@@ -28,7 +28,7 @@ def test_ruin_and_recreate_is_valid_and_never_worse():
     cache = NFPCache(inst)
     rotations = RotationProposal(inst, cfg)
     layout = construct(inst, cache, rotations.draw, rng)
-    area = box_area(inst, layout)
+    area = layout_cost(inst, layout)
     accepted = 0
     for _ in range(40):
         step = ruin_and_recreate(inst, cache, rotations, layout, area, cfg, rng)
@@ -36,7 +36,7 @@ def test_ruin_and_recreate_is_valid_and_never_worse():
             continue
         layout, new_area = step
         assert new_area <= area * (1 + 1e-12)
-        assert abs(new_area - box_area(inst, layout)) <= 1e-9 * new_area
+        assert abs(new_area - layout_cost(inst, layout)) <= 1e-9 * new_area
         assert layout_problems(inst, layout) == []
         area, accepted = new_area, accepted + 1
     assert accepted > 0
