@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import os
 import re
 import signal
 import sys
@@ -225,6 +226,18 @@ def _cmd_export(args) -> int:
     return 0
 
 
+def _cmd_solve_many(args) -> int:
+    from .batch import solve_many, summary
+
+    if args.jobs < 1 or args.workers_per_kit < 1:
+        raise InputError("--jobs and --workers-per-kit must be >= 1")
+    rows = solve_many(args.paths, parse_budget(args.budget), Path(args.out), args.backend, args.jobs,
+                      args.workers_per_kit, args.seed, args.scheduler)
+    print(summary(rows))
+    failed = [r for r in rows if "occupancy" not in r]
+    return EXIT_INVALID if failed else 0
+
+
 TIERS = {"p4": 4, "p8": 8}
 
 
@@ -305,6 +318,16 @@ def build_parser() -> argparse.ArgumentParser:
     bn.add_argument("--resume", action="store_true", help="skip runs already in --out")
     bn.add_argument("--tables-only", action="store_true", help="print the tables of --out, run nothing")
     bn.set_defaults(run=_cmd_bench)
+    sm = sub.add_parser("solve-many", help="solve every kit of folders (joblib: loky, dask or ray), resumable")
+    sm.add_argument("paths", nargs="+", help="kit files or folders of them")
+    sm.add_argument("--budget", default="60s", help="per kit")
+    sm.add_argument("--out", required=True, help="folder for <kit>.solution.json / .svg")
+    sm.add_argument("--backend", default="loky", choices=["loky", "dask", "ray"])
+    sm.add_argument("--jobs", type=int, default=os.cpu_count() or 1, help="kits solved at once")
+    sm.add_argument("--workers-per-kit", type=int, default=1)
+    sm.add_argument("--scheduler", default=None, help="dask scheduler / ray address (default: a local cluster)")
+    sm.add_argument("--seed", type=int, default=0)
+    sm.set_defaults(run=_cmd_solve_many)
     im = sub.add_parser("import", help="board outlines from DXF, SVG, GeoJSON or WKT into a kit")
     im.add_argument("files", nargs="+")
     im.add_argument("-o", "--out", required=True, help="the kit (instance JSON)")
