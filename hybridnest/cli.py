@@ -282,7 +282,8 @@ def _cmd_train(args) -> int:
         kits = KitSource(dataset=PolygonDataset(path), split="train", n_items=TIERS[info["tier"]])
     limit = parse_budget(args.time_limit) if args.time_limit else None
     train(run, kits, out, Path(args.resume) if args.resume else None, kit_info=info,
-          log=lambda line: print(line, file=sys.stderr, flush=True), time_limit_s=limit)
+          log=lambda line: print(line, file=sys.stderr, flush=True), time_limit_s=limit,
+          snapshot_every=args.snapshot_every)
     print(f"checkpoint {out}, log {out}.csv")
     return 0
 
@@ -353,6 +354,7 @@ def build_parser() -> argparse.ArgumentParser:
     t.add_argument("--env-workers", type=int, default=2, help="processes stepping the environments")
     t.add_argument("--seed", type=int, default=0)
     t.add_argument("--time-limit", default=None, help="stop this call after the update that passes it (e.g. 2h)")
+    t.add_argument("--snapshot-every", type=int, default=0, help="keep a policy snapshot every N updates")
     t.set_defaults(run=_cmd_train)
     d = sub.add_parser("dataset", help="the polygon dataset of natural outlines")
     dsub = d.add_subparsers(dest="dataset_command", required=True, parser_class=_Parser)

@@ -33,7 +33,7 @@ from torch import nn
 
 from hybridnest.env import KitSource, VecEnv
 
-from .actor_critic import ActorCritic, boundary_batch, observation_batch
+from .actor_critic import ActorCritic, boundary_batch, observation_batch, save_policy
 from .pot import ModelConfig
 
 
@@ -99,18 +99,18 @@ def _sample(logits: torch.Tensor, gen: torch.Generator) -> torch.Tensor:
     return torch.multinomial(probs.cpu(), 1, generator=gen).squeeze(-1).to(logits.device)
 
 
-def rollout(model: ActorCritic, envs: VecEnv, kits: KitSource, args: Args, update: int, rank: int,
-            device: torch.device, bf16: bool) -> tuple[list[dict], dict]:
-    """One batch of episodes; returns the stored steps (one dict of arrays per step) and stats."""
-    rng = np.random.default_rng([args.seed, rank, update])
-    gen = torch.Generator().manual_seed(int(rng.integers(2**62)))
-    batch_kits = [kits.draw(rng) for _ in range(envs.num_envs)]
-    obs = envs.reset(batch_kits, [[args.seed, rank, update, e] for e in range(envs.num_envs)])
+def play(model: ActorCritic, envs: VecEnv, kits: list, seeds: list, episode_steps: int, gen: torch.Generator,
+         device: torch.device, bf16: bool, store_from: int | None = None,
+         reward_scale: float = 1.0) -> tuple[list[dict], dict]:
+    """One episode in every env with actions sampled from the policy; steps from `store_from`
+    on are returned with log π, V and the scaled reward (None: store nothing, e.g. evaluation)."""
+    obs = envs.reset(kits, seeds)
     start = np.array([o.occupancy for o in obs])
     steps, geometry_s = [], 0.0
     returns = np.zeros(envs.num_envs)
     model.eval()
-    for t in range(args.episode_steps):
+    for t in range(episode_steps):
+        store = store_from is not None and t >= store_from
         ob = observation_batch(obs, device)
         with torch.no_grad(), torch.autocast(device.type, torch.bfloat16, enabled=bf16):
             h = model.represent_polygons(ob["contours"], ob["mask"], ob["scalars"])
@@ -125,24 +125,37 @@ def rollout(model: ActorCritic, envs: VecEnv, kits: KitSource, args: Args, updat
         with torch.no_grad(), torch.autocast(device.type, torch.bfloat16, enabled=bf16):
             place_logits = model.stage2(h, ob["mask"], item, rotation, **bb)
             place = _sample(place_logits, gen)
-            value = model.value(h, ob["mask"], ob["scalars"]) if t >= args.warmup_steps else None
+            value = model.value(h, ob["mask"], ob["scalars"]) if store else None
         g0 = time.perf_counter()
         results = envs.place(place.tolist())
         geometry_s += time.perf_counter() - g0
         reward = np.array([r for r, _, _ in results])
         returns += reward
-        if t >= args.warmup_steps:
+        if store:
             lp = (torch.log_softmax(s1.item_logits.float(), -1)[torch.arange(len(item)), item]
                   + torch.log_softmax(rot_logits.float(), -1)[torch.arange(len(item)), rotation]
                   + torch.log_softmax(place_logits.float(), -1)[torch.arange(len(item)), place])
             steps.append({"obs": obs, "bounds": bounds, "item": item.cpu(), "rotation": rotation.cpu(),
                           "place": place.cpu(), "logp": lp.cpu(), "value": value.float().cpu(),
-                          "reward": torch.as_tensor(reward * args.reward_scale, dtype=torch.float32),
-                          "done": torch.full((envs.num_envs,), float(t == args.episode_steps - 1))})
+                          "reward": torch.as_tensor(reward * reward_scale, dtype=torch.float32),
+                          "done": torch.full((envs.num_envs,), float(t == episode_steps - 1))})
         obs = [o for _, _, o in results]
     peak = np.array([o.scalars[1] for o in obs])
     return steps, {"episode_return": float(returns.mean()), "start_occupancy": float(start.mean()),
-                   "peak_occupancy": float(peak.mean()), "geometry_s": geometry_s}
+                   "peak_occupancy": float(peak.mean()), "peaks": peak, "geometry_s": geometry_s}
+
+
+def rollout(model: ActorCritic, envs: VecEnv, kits: KitSource, args: Args, update: int, rank: int,
+            device: torch.device, bf16: bool) -> tuple[list[dict], dict]:
+    """One update's batch of episodes on freshly drawn kits; the warm-up steps are not stored."""
+    rng = np.random.default_rng([args.seed, rank, update])
+    gen = torch.Generator().manual_seed(int(rng.integers(2**62)))
+    batch_kits = [kits.draw(rng) for _ in range(envs.num_envs)]
+    seeds = [[args.seed, rank, update, e] for e in range(envs.num_envs)]
+    steps, stats = play(model, envs, batch_kits, seeds, args.episode_steps, gen, device, bf16,
+                        store_from=args.warmup_steps, reward_scale=args.reward_scale)
+    stats.pop("peaks")
+    return steps, stats
 
 
 def advantages(steps: list[dict], args: Args) -> tuple[torch.Tensor, torch.Tensor]:
@@ -259,12 +272,18 @@ def save_checkpoint(path: Path, core: ActorCritic, optimizer, args: Args, update
     os.replace(tmp, path)
 
 
+def snapshot_path(out: Path, update: int) -> Path:
+    return out.with_name(f"{out.stem}.u{update:05d}.pt")
+
+
 def train(args: Args, kits: KitSource, out: Path, resume: Path | None = None, log=print,
           kit_info: dict | None = None, stop_after_updates: int | None = None,
-          time_limit_s: float | None = None) -> Path:
+          time_limit_s: float | None = None, snapshot_every: int = 0) -> Path:
     """Train (or resume) and write checkpoints to `out`, the CSV log to `out` + .csv. This call
     stops early after `stop_after_updates` updates or once `time_limit_s` has passed (at an
-    update's end); resuming the checkpoint then continues the same run exactly."""
+    update's end); resuming the checkpoint then continues the same run exactly. Every
+    `snapshot_every` updates a policy-only snapshot `<out stem>.uNNNNN.pt` is kept (the
+    checkpoint-vs-inference study, seed §5.3)."""
     distributed = "WORLD_SIZE" in os.environ and int(os.environ["WORLD_SIZE"]) > 1
     if distributed:
         torch.distributed.init_process_group("nccl" if torch.cuda.is_available() else "gloo")
@@ -318,6 +337,9 @@ def train(args: Args, kits: KitSource, out: Path, resume: Path | None = None, lo
                     csv.DictWriter(f, fieldnames=LOG_FIELDS).writerow(
                         {k: (round(v, 6) if isinstance(v, float) else v) for k, v in row.items()})
                 save_checkpoint(out, core, optimizer, args, update + 1, wall, kit_info or {})
+                if snapshot_every and (update + 1) % snapshot_every == 0:
+                    save_policy(core, snapshot_path(out, update + 1),
+                                {"update": update + 1, "env_steps": row["env_steps"], "wall_s": wall, "kits": kit_info or {}})
                 log(f"update {update + 1}/{args.num_updates}: return {roll['episode_return']:.4f}, peak "
                     f"{roll['peak_occupancy']:.2%} (start {roll['start_occupancy']:.2%}), kl {stats['approx_kl']:.4f}, "
                     f"{row['env_steps_per_s']:.0f} env steps/s")

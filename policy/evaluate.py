@@ -1,0 +1,39 @@
+"""Inference performance of a policy on held-out kits (seed §5.3): for every kit, `episodes`
+episodes of `steps` steps from random constructive layouts, actions sampled from the policy;
+a kit's score is the best occupancy reached. All kits' episodes advance together (one forward
+pass per step for the batch)."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+import torch
+
+from hybridnest.env import VecEnv
+from hybridnest.instance import Instance
+
+from .actor_critic import ActorCritic, load_policy
+from .ppo import play
+
+
+def evaluate(model: ActorCritic, kits: list[Instance], episodes: int = 4, steps: int = 80, seed: int = 0,
+             env_workers: int = 2) -> dict:
+    runs = [k for k in kits for _ in range(episodes)]
+    envs = VecEnv(len(runs), env_workers, steps)
+    try:
+        gen = torch.Generator().manual_seed(seed)
+        _, stats = play(model, envs, runs, [[seed, i] for i in range(len(runs))], steps, gen,
+                        torch.device("cpu"), False)
+    finally:
+        envs.close()
+    best = stats["peaks"].reshape(len(kits), episodes).max(axis=1)
+    return {"mean_best_occupancy": float(best.mean()), "start_occupancy": stats["start_occupancy"],
+            "per_kit": best.tolist()}
+
+
+def evaluate_file(path: str | Path, kits: list[Instance], **kw) -> dict:
+    model, ckpt = load_policy(path)
+    out = evaluate(model, kits, **kw)
+    out.update(update=ckpt.get("update"), env_steps=ckpt.get("env_steps"), checkpoint=str(path))
+    return out
