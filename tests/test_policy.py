@@ -147,3 +147,11 @@ def test_smoke_training_resumes_exactly(tmp_path):
     assert all(float(r["entropy_item"]) > 0 and float(r["env_steps_per_s"]) > 0 for r in rows)
     model, ckpt = load_policy(resumed)
     assert ckpt["update"] == 3 and isinstance(model, ActorCritic)
+
+
+def test_evaluation_scores_the_best_occupancy_reached(model):
+    from policy.evaluate import evaluate
+
+    kits = [load_instance(EXAMPLES / "pcb4.json"), star_kit(3, 2)]
+    out = evaluate(model, kits, episodes=2, steps=4, env_workers=1)
+    assert len(out["per_kit"]) == 2 and out["mean_best_occupancy"] >= out["start_occupancy"] - 1e-12
