@@ -6,11 +6,27 @@ import os
 import tempfile
 import threading
 import time
+from dataclasses import replace
 from pathlib import Path
 from typing import Callable
 
+from .errors import InputError
 from .instance import Instance, load_instance
 from .solution import Solution, load_solution, write_atomic
+
+
+def resolve_policy(inst: Instance, policy: str | Path) -> str | None:
+    """The checkpoint a `--policy` value names (None: heuristic only)."""
+    if str(policy) == "none":
+        return None
+    if str(policy) == "auto":
+        from search.policy_proposals import shipped_checkpoint
+
+        path = shipped_checkpoint(inst)
+        return None if path is None else str(path)
+    if not Path(policy).exists():
+        raise InputError(f"--policy: {policy}: no such checkpoint (a path, auto or none)")
+    return str(policy)
 
 
 def solve(instance: Instance | str | Path | dict, budget: float = 60.0, seed: int = 0,
@@ -18,14 +34,16 @@ def solve(instance: Instance | str | Path | dict, budget: float = 60.0, seed: in
           warm_start: Solution | str | Path | None = None, config=None,
           out: str | Path | None = None,
           on_progress: Callable[[float, int], None] | None = None,
-          stop: threading.Event | None = None) -> Solution:
+          stop: threading.Event | None = None, policy: str | Path | None = None) -> Solution:
     """Nest the instance; returns a verified `Solution`.
 
     budget: wall-clock seconds (ignored when `moves` is given: then each worker makes exactly
     that many moves and the result is deterministic for seed and worker count). workers:
     processes (default: all cores). out: anytime JSON (+ .svg) rewritten whenever the best
     layout improves. on_progress(best_occupancy, moves) is called about twice a second;
-    setting `stop` ends the search within a move and still returns the best layout.
+    setting `stop` ends the search within a move and still returns the best layout. policy:
+    a checkpoint path, "auto" (the shipped checkpoint for the kit size when it is known to help,
+    else none) or "none"/None (heuristic proposals only); overrides `config.policy`.
     """
     from search.config import SearchConfig
     from search.workers import Shared, finished_solution, run_parallel
@@ -34,9 +52,12 @@ def solve(instance: Instance | str | Path | dict, budget: float = 60.0, seed: in
     if isinstance(warm_start, (str, Path)):
         warm_start = load_solution(inst, warm_start)
     cfg = config if isinstance(config, SearchConfig) else SearchConfig.from_dict(config or {})
+    if policy is not None:
+        cfg = replace(cfg, policy=resolve_policy(inst, policy))
     workers = max(1, workers or os.cpu_count() or 1)
     t0 = time.perf_counter()
-    stats = {"budget_s": None if moves is not None else budget, "seed": seed, "workers": workers}
+    stats = {"budget_s": None if moves is not None else budget, "seed": seed, "workers": workers,
+             "policy": cfg.policy}
     with tempfile.TemporaryDirectory(prefix="hybridnest-") as folder:
         shared = Shared(Path(folder), Path(out) if out else None, share=moves is None)
         results = run_parallel(inst, seed, workers, None if moves is not None else budget, moves, cfg,

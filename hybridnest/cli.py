@@ -127,7 +127,7 @@ def _cmd_solve(args) -> int:
     except (TypeError, ValueError) as e:
         raise InputError(f"{args.config}: {e}") from None
     sol = solve(inst, budget=budget, seed=args.seed, workers=args.workers, moves=args.moves,
-                warm_start=warm, config=cfg, out=out, on_progress=progress, stop=stop)
+                warm_start=warm, config=cfg, out=out, on_progress=progress, stop=stop, policy=args.policy)
     progress.close()
     if not args.quiet:
         pw, ph = sol.panel
@@ -302,6 +302,8 @@ def build_parser() -> argparse.ArgumentParser:
     s.add_argument("--config", default=None, help="search options as JSON (search.config.SearchConfig)")
     s.add_argument("--strip-height", type=float, default=None,
                    help="strip mode: fix the panel height, minimize the width")
+    s.add_argument("--policy", default=None,
+                   help="learned proposals: a checkpoint, auto (shipped, when it helps) or none (default: the config's)")
     s.add_argument("--quiet", action="store_true")
     s.set_defaults(run=_cmd_solve)
     v = sub.add_parser("verify", help="check a solution independently (exit 1 when invalid)")

@@ -85,69 +85,82 @@ def boundary_patches(rings: list[np.ndarray], tokens: int = NFP_TOKENS,
     return np.vstack(pts), np.array(hole), np.array(pos), np.array(length)
 
 
-class NestingEnv:
-    def __init__(self, episode_steps: int = 80):
-        self.episode_steps = episode_steps
-        self.inst: Instance | None = None
-        self.caches: dict[str, NFPCache] = {}   # by kit name, the most recent CACHED_KITS kits
+class LayoutView:
+    """What the policy sees of layouts of one instance (shared by the environment and the
+    policy-guided search): observations, rotation targets and ∂F tokens."""
 
-    # -- episode -------------------------------------------------------------------------
-    def reset(self, inst: Instance, seed) -> Observation:
+    def __init__(self, inst: Instance):
         self.inst = inst
-        self.cache = self.caches.pop(inst.name, None) or NFPCache(inst)
-        self.caches[inst.name] = self.cache
-        while len(self.caches) > CACHED_KITS:
-            self.caches.pop(next(iter(self.caches)))
-        allowed = [inst.allowed_rotations(k) for k in range(len(inst.items))]
-
-        def draw(k, _current, rng):
-            return float(allowed[k][int(rng.integers(len(allowed[k])))])
-
-        self.allowed = allowed
+        self.allowed = [inst.allowed_rotations(k) for k in range(len(inst.items))]
         # resampling commutes with rigid motions: resample each outline once
         self.contours = [resample_ring(it.outline, CONTOUR_POINTS) for it in inst.items]
-        self.layout = construct(inst, self.cache, draw, np.random.default_rng(seed))
-        self.t = 0
-        self.occupancy = self._occupancy(self.layout)
-        self.best = self.occupancy
-        self._pending: tuple | None = None
-        return self.observe()
 
-    def _occupancy(self, layout: Layout) -> float:
-        return occupancy(self.inst, layout)
-
-    def _frame(self) -> tuple[np.ndarray, float]:
-        x0, y0, x1, y1 = bounding_box(self.inst, self.layout)
+    def frame(self, layout: Layout) -> tuple[np.ndarray, float]:
+        x0, y0, x1, y1 = bounding_box(self.inst, layout)
         return np.array([(x0 + x1) / 2, (y0 + y1) / 2]), max(x1 - x0, y1 - y0) / 2
 
-    def observe(self) -> Observation:
-        centre, half = self._frame()
-        inst, lay = self.inst, self.layout
-        contours = np.stack([rotate(self.contours[k], float(lay.rotation[c])) + lay.translation[c]
-                             for c, k in enumerate(inst.copies)])
-        scalars = np.array([self.t / self.episode_steps, self.best], np.float32)
-        return Observation(((contours - centre) / half).astype(np.float32), scalars, self.occupancy)
+    def observe(self, layout: Layout, progress: float, best: float) -> Observation:
+        centre, half = self.frame(layout)
+        contours = np.stack([rotate(self.contours[k], float(layout.rotation[c])) + layout.translation[c]
+                             for c, k in enumerate(self.inst.copies)])
+        scalars = np.array([progress, best], np.float32)
+        return Observation(((contours - centre) / half).astype(np.float32), scalars, occupancy(self.inst, layout))
 
-    # -- the two stages ------------------------------------------------------------------
-    def target_rotation(self, c: int, k: int) -> float:
+    def target_rotation(self, layout: Layout, c: int, k: int) -> float:
+        """The allowed rotation nearest to the copy's rotation turned by bin k."""
         allowed = self.allowed[self.inst.copies[c]]
-        target = (float(self.layout.rotation[c]) + relative_rotation(k)) % 360.0
+        target = (float(layout.rotation[c]) + relative_rotation(k)) % 360.0
         gap = np.abs((allowed - target + 180.0) % 360.0 - 180.0)
         return float(allowed[int(np.argmin(gap))])
 
-    def boundary(self, c: int, k: int) -> Boundary:
-        """Stage 1 chose copy c and rotation bin k: compute ∂F(c, θ) and its patch tokens."""
-        rot = self.target_rotation(c, k)
-        rings = forbidden_boundary(self.inst, self.cache, self.layout, c, rot)
+    def boundary(self, cache: NFPCache, layout: Layout, c: int, rot: float) -> tuple[Boundary, np.ndarray]:
+        """∂F(c, rot) as stage-2 tokens, and its resampled points (translations of copy c)."""
+        rings = forbidden_boundary(self.inst, cache, layout, c, rot)
         pts, hole, pos, length = boundary_patches(rings)
         outline = rotate(self.inst.items[self.inst.copies[c]].outline, rot)
-        centre, half = self._frame()
+        centre, half = self.frame(layout)
         shown = (pts + outline.mean(0) - centre) / half
         m = len(hole)
         out = Boundary(np.zeros((NFP_TOKENS * PATCH, 2), np.float32), np.zeros(NFP_TOKENS, bool),
                        np.zeros(NFP_TOKENS, np.int64), np.ones(NFP_TOKENS, np.int64), np.zeros(NFP_TOKENS, bool))
         out.points[:m * PATCH], out.hole[:m], out.position[:m], out.length[:m] = shown, hole, pos, length
         out.valid[:m] = True
+        return out, pts
+
+
+class NestingEnv:
+    def __init__(self, episode_steps: int = 80):
+        self.episode_steps = episode_steps
+        self.inst: Instance | None = None
+        self.caches: dict[str, tuple[NFPCache, LayoutView]] = {}   # by kit name, the last CACHED_KITS
+
+    # -- episode -------------------------------------------------------------------------
+    def reset(self, inst: Instance, seed) -> Observation:
+        self.inst = inst
+        self.cache, self.view = self.caches.pop(inst.name, None) or (NFPCache(inst), LayoutView(inst))
+        self.caches[inst.name] = (self.cache, self.view)
+        while len(self.caches) > CACHED_KITS:
+            self.caches.pop(next(iter(self.caches)))
+        allowed = self.view.allowed
+
+        def draw(k, _current, rng):
+            return float(allowed[k][int(rng.integers(len(allowed[k])))])
+
+        self.layout = construct(inst, self.cache, draw, np.random.default_rng(seed))
+        self.t = 0
+        self.occupancy = occupancy(inst, self.layout)
+        self.best = self.occupancy
+        self._pending: tuple | None = None
+        return self.observe()
+
+    def observe(self) -> Observation:
+        return self.view.observe(self.layout, self.t / self.episode_steps, self.best)
+
+    # -- the two stages ------------------------------------------------------------------
+    def boundary(self, c: int, k: int) -> Boundary:
+        """Stage 1 chose copy c and rotation bin k: compute ∂F(c, θ) and its patch tokens."""
+        rot = self.view.target_rotation(self.layout, c, k)
+        out, pts = self.view.boundary(self.cache, self.layout, c, rot)
         self._pending = (c, rot, pts)
         return out
 
@@ -161,7 +174,7 @@ class NestingEnv:
         if placement_problem(self.inst, self.layout, c, rot, point, None) is None:
             self.layout = self.layout.copy()
             self.layout.rotation[c], self.layout.translation[c] = rot, point
-            self.occupancy = self._occupancy(self.layout)
+            self.occupancy = occupancy(self.inst, self.layout)
         reward = max(0.0, self.occupancy - self.best)
         self.best = max(self.best, self.occupancy)
         self.t += 1

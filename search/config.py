@@ -22,6 +22,13 @@ class SearchConfig:
     nfp_time_share: float = 0.5     # new angles only while NFPs took less than this share of time
     share_every_s: float = 2.0      # workers exchange elites this often
     write_every_s: float = 2.0      # the anytime file is rewritten at most this often
+    # the learned policy as a proposal distribution (search/policy_proposals.py)
+    policy: str | None = None       # checkpoint path; None: heuristic proposals only
+    policy_episodes: int = 16       # episodes per worker advancing in lock-step (one forward pass)
+    policy_mix: float = 0.5         # share of moves the policy proposes (the rest: heuristic)
+    policy_temperature: float = 1.0
+    policy_stage2: str = "exact"    # "exact": least-cost point of ∂F; "policy": the stage-2 head
+    policy_accept: str = "improve"  # "improve": keep a policy move only if not worse; "always": the MDP
 
     @classmethod
     def from_dict(cls, d: dict) -> "SearchConfig":
@@ -29,7 +36,14 @@ class SearchConfig:
         unknown = sorted(set(d) - names)
         if unknown:
             raise ValueError(f"unknown search option {unknown[0]!r}")
-        return cls(**d)
+        cfg = cls(**d)
+        if cfg.policy_stage2 not in ("exact", "policy"):
+            raise ValueError(f"policy_stage2 must be 'exact' or 'policy', got {cfg.policy_stage2!r}")
+        if cfg.policy_accept not in ("improve", "always"):
+            raise ValueError(f"policy_accept must be 'improve' or 'always', got {cfg.policy_accept!r}")
+        if not 0 <= cfg.policy_mix <= 1 or cfg.policy_temperature <= 0 or cfg.policy_episodes < 1:
+            raise ValueError("policy_mix must be in [0, 1], policy_temperature > 0, policy_episodes >= 1")
+        return cfg
 
     def to_dict(self) -> dict:
         return asdict(self)

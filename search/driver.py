@@ -2,7 +2,9 @@
 
 Each episode starts from the elite buffer (the seed: 30 % of starts) or from a random
 constructive layout, then applies relocate and ruin-and-recreate moves, accepting those that do
-not enlarge the bounding box. Episode results feed the elite buffer. Stops at the deadline, after a fixed number
+not raise the panel cost; with a policy (`SearchConfig.policy`), `policy_episodes` episodes
+advance in lock-step and a share of their moves comes from the policy, batched. Episode results
+feed the elite buffer. Stops at the deadline, after a fixed number
 of moves (deterministic runs), or when told to.
 """
 
@@ -46,6 +48,16 @@ class Hooks:
     on_tick: Callable[[WorkerResult], list] = lambda r: []
 
 
+@dataclass
+class Episode:
+    """One learning-to-improve episode in progress."""
+    layout: Layout
+    cost: float
+    best_cost: float
+    best_layout: Layout
+    moves: int = 0
+
+
 def run_worker(inst: Instance, seed: int, worker: int, budget_s: float | None, moves: int | None,
                cfg: SearchConfig, warm: Layout | None = None, hooks: Hooks | None = None) -> WorkerResult:
     hooks = hooks or Hooks()
@@ -55,6 +67,11 @@ def run_worker(inst: Instance, seed: int, worker: int, budget_s: float | None, m
     cache = NFPCache(inst)
     rotations = RotationProposal(inst, cfg)
     elite = EliteBuffer(cfg.elite_fraction, cfg.elite_min)
+    proposer = None
+    if cfg.policy:
+        from .policy_proposals import PolicyProposer
+
+        proposer = PolicyProposer(inst, cfg.policy, cfg, seed * 1000 + worker)
     total = inst.total_area
     res = WorkerResult(0.0, None)  # type: ignore[arg-type]
     if warm is not None:
@@ -70,31 +87,63 @@ def run_worker(inst: Instance, seed: int, worker: int, budget_s: float | None, m
             return True
         return (deadline is not None and time.perf_counter() >= deadline) or hooks.should_stop()
 
-    while not out_of_budget():
+    def begin() -> Episode:
         if len(elite) and rng.random() < cfg.elite_rate or (res.episodes == 0 and len(elite)):
             layout = elite.sample(rng)
         else:
             layout = construct(inst, cache, rotations.draw, rng)
         cost = layout_cost(inst, layout)
-        best_cost, best_layout = cost, layout
-        for _ in range(cfg.episode_moves):
+        return Episode(layout, cost, cost, layout)
+
+    def policy_step(ep: Episode, proposal) -> tuple[Layout, float] | None:
+        c, rot, p = proposal
+        if p is None or not np.isfinite(p.cost):
+            return None
+        if cfg.policy_accept == "improve" and p.cost > ep.cost * (1 + 1e-12):
+            return None
+        out = ep.layout.copy()
+        out.rotation[c], out.translation[c] = rot, p.translation
+        return out, p.cost
+
+    # the episodes advance in lock-step so the policy serves them with one forward pass
+    episodes: list[Episode | None] = [None] * (cfg.policy_episodes if proposer else 1)
+    while not out_of_budget():
+        for e, ep in enumerate(episodes):
+            if ep is None or ep.moves >= cfg.episode_moves:
+                if ep is not None:
+                    res.episodes += 1
+                    elite.add(total / ep.best_cost, ep.best_layout)
+                episodes[e] = begin()
+        proposals = {}
+        if proposer is not None:
+            chosen = [e for e in range(len(episodes)) if rng.random() < cfg.policy_mix]
+            if chosen:
+                eps = [episodes[e] for e in chosen]
+                proposals = dict(zip(chosen, proposer.propose(
+                    cache, [ep.layout for ep in eps], [ep.moves / cfg.episode_moves for ep in eps],
+                    [total / ep.best_cost for ep in eps], rng)))
+        for e, ep in enumerate(episodes):
             if out_of_budget():
                 break
             if moves is None:  # time-based runs only: a fixed move count must not depend on timing
                 rotations.explore = cache.compute_s <= cfg.nfp_time_share * (time.perf_counter() - t0)
-            move = ruin_and_recreate if rng.random() < cfg.ruin_rate else relocate
-            step = move(inst, cache, rotations, layout, cost, cfg, rng)
+            if e in proposals:
+                name, step = "policy", policy_step(ep, proposals[e])
+            else:
+                move = ruin_and_recreate if rng.random() < cfg.ruin_rate else relocate
+                name, step = move.__name__, move(inst, cache, rotations, ep.layout, ep.cost, cfg, rng)
             res.moves += 1
+            ep.moves += 1
             if step is not None:
-                layout, cost = step
+                ep.layout, ep.cost = step
                 if DEBUG_CHECKS:
-                    problems = layout_problems(inst, layout)
-                    assert not problems, f"{move.__name__} made an invalid layout: {problems[0]}"
-                    assert abs(cost - layout_cost(inst, layout)) <= 1e-9 * cost, "stale panel cost"
-                if cost < best_cost * (1 - 1e-12):
-                    best_cost, best_layout = cost, layout
-            if total / best_cost > res.occupancy * (1 + 1e-12):
-                res.occupancy, res.layout = total / best_cost, best_layout.copy()
+                    problems = layout_problems(inst, ep.layout)
+                    assert not problems, f"{name} made an invalid layout: {problems[0]}"
+                    assert abs(ep.cost - layout_cost(inst, ep.layout)) <= 1e-9 * ep.cost, "stale panel cost"
+                if ep.cost < ep.best_cost * (1 - 1e-12):
+                    ep.best_cost, ep.best_layout = ep.cost, ep.layout
+            if total / ep.best_cost > res.occupancy * (1 + 1e-12):
+                res.occupancy, res.layout = total / ep.best_cost, ep.best_layout.copy()
                 res.time_to_best_s = time.perf_counter() - t0
             now = time.perf_counter()
             if now >= next_tick:
@@ -102,8 +151,6 @@ def run_worker(inst: Instance, seed: int, worker: int, budget_s: float | None, m
                 res.nfps, res.wall_s, res.elites = cache.computed, now - t0, elite.entries()[:4]
                 for occ, lay in hooks.on_tick(res):
                     elite.add(occ, lay)
-        res.episodes += 1
-        elite.add(total / best_cost, best_layout)
     if res.layout is None:  # stopped before any move: a constructive layout still answers
         res.layout = construct(inst, cache, rotations.draw, rng)
         res.occupancy = total / layout_cost(inst, res.layout)

@@ -1,0 +1,100 @@
+"""Moves proposed by the learned policy (seed §CORL "Inference Strategy", DESIGN §6).
+
+Many episodes of a worker advance in lock-step, so one forward pass of the PoT serves all of
+them: stage 1 (copy, relative rotation bin) comes from the policy for every episode that takes a
+policy move; the placement then comes either from the policy's stage 2 over the ∂F patches
+(`policy_stage2 = "policy"`) or from the exact least-cost point of ∂F (`"exact"`: the policy
+chooses what to move and how to turn it, the geometry where). Sampling uses the policy's
+logits divided by `policy_temperature`.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+
+from hybridnest.env import LayoutView
+from hybridnest.forbidden import Placement, best_placement
+from hybridnest.instance import Instance
+from hybridnest.layout import Layout
+from hybridnest.nfp_cache import NFPCache
+from hybridnest.verify import placement_problem
+
+from .config import SearchConfig
+
+CHECKPOINT_DIR = Path(__file__).resolve().parent.parent / "policy" / "checkpoints"
+
+
+def shipped_checkpoint(inst: Instance) -> Path | None:
+    """`--policy auto`: the shipped checkpoint for the kit's size (p4 up to 4 copies, else p8),
+    if it exists and its record says it beat heuristic-only search (policy/checkpoints/README)."""
+    import json
+
+    tier = "p4" if len(inst.copies) <= 4 else "p8"
+    path = CHECKPOINT_DIR / f"{tier}.pt"
+    record = CHECKPOINT_DIR / f"{tier}.json"
+    if not path.exists() or not record.exists():
+        return None
+    return path if json.loads(record.read_text()).get("auto", False) else None
+
+
+class PolicyProposer:
+    def __init__(self, inst: Instance, checkpoint: str | Path, cfg: SearchConfig, seed: int):
+        import torch
+
+        from policy.actor_critic import load_policy
+
+        torch.set_num_threads(1)   # one core per search worker
+        self.torch = torch
+        self.model, _ = load_policy(checkpoint)
+        self.model.eval()
+        if len(inst.copies) > self.model.cfg.max_polygons:
+            raise ValueError(f"the policy takes at most {self.model.cfg.max_polygons} copies")
+        self.inst, self.cfg = inst, cfg
+        self.view = LayoutView(inst)
+        self.gen = torch.Generator().manual_seed(int(np.random.default_rng([seed, 17]).integers(2**62)))
+
+    def _sample(self, logits):
+        probs = self.torch.softmax(logits.float() / self.cfg.policy_temperature, dim=-1)
+        return self.torch.multinomial(probs, 1, generator=self.gen).squeeze(-1)
+
+    def stage1_logits(self, layouts: list[Layout], progress: list[float], best: list[float]):
+        """h and stage-1 logits for a batch of layouts (one forward pass)."""
+        from policy.actor_critic import observation_batch
+
+        obs = [self.view.observe(lay, p, b) for lay, p, b in zip(layouts, progress, best)]
+        ob = observation_batch(obs)
+        with self.torch.no_grad():
+            h = self.model.represent_polygons(ob["contours"], ob["mask"], ob["scalars"])
+            return h, ob["mask"], self.model.stage1(h, ob["mask"])
+
+    def propose(self, cache: NFPCache, layouts: list[Layout], progress: list[float], best: list[float],
+                rng: np.random.Generator) -> list[tuple[int, float, Placement | None]]:
+        """(copy, rotation, placement or None) for every layout."""
+        from policy.actor_critic import boundary_batch
+
+        h, mask, s1 = self.stage1_logits(layouts, progress, best)
+        item = self._sample(s1.item_logits)
+        rot_bin = self._sample(s1.rotation_logits[self.torch.arange(len(item)), item])
+        moves = [(int(c), self.view.target_rotation(lay, int(c), int(k)))
+                 for lay, c, k in zip(layouts, item, rot_bin)]
+        if self.cfg.policy_stage2 == "exact":
+            return [(c, rot, best_placement(self.inst, cache, lay, c, rot, rng))
+                    for lay, (c, rot) in zip(layouts, moves)]
+        bounds = [self.view.boundary(cache, lay, c, rot) for lay, (c, rot) in zip(layouts, moves)]
+        with self.torch.no_grad():
+            logits = self.model.stage2(h, mask, item, rot_bin, **boundary_batch([b for b, _ in bounds]))
+        choice = self._sample(logits)
+        out = []
+        for lay, (c, rot), (_, pts), j in zip(layouts, moves, bounds, choice.tolist()):
+            point = pts[min(j, len(pts) - 1)]
+            if placement_problem(self.inst, lay, c, rot, point, None) is not None:
+                out.append((c, rot, None))
+                continue
+            trial = lay.copy()
+            trial.rotation[c], trial.translation[c] = rot, point
+            from hybridnest.layout import layout_cost
+
+            out.append((c, rot, Placement(point.copy(), layout_cost(self.inst, trial), 0.0)))
+        return out

@@ -1,0 +1,71 @@
+"""The policy as a proposal distribution inside the search: batching, modes, config, auto."""
+
+import json
+
+import numpy as np
+import pytest
+import torch
+
+from conftest import EXAMPLES
+from hybridnest import load_instance, solve
+from hybridnest.construct import construct
+from hybridnest.nfp_cache import NFPCache
+from policy.actor_critic import ActorCritic, save_policy
+from search.config import SearchConfig
+from search.policy_proposals import PolicyProposer, shipped_checkpoint
+
+
+@pytest.fixture(scope="module")
+def checkpoint(tmp_path_factory):
+    torch.manual_seed(0)
+    path = tmp_path_factory.mktemp("ckpt") / "untrained.pt"
+    save_policy(ActorCritic(), path)
+    return path
+
+
+def test_batched_inference_matches_one_by_one(checkpoint):
+    inst = load_instance(EXAMPLES / "pcb4.json")
+    cache = NFPCache(inst)
+    rng = np.random.default_rng(0)
+    allowed = [inst.allowed_rotations(k) for k in range(len(inst.items))]
+    layouts = [construct(inst, cache, lambda k, _c, r: float(allowed[k][r.integers(len(allowed[k]))]), rng)
+               for _ in range(5)]
+    prop = PolicyProposer(inst, checkpoint, SearchConfig(), seed=0)
+    progress, best = [0.1 * k for k in range(5)], [0.5 + 0.01 * k for k in range(5)]
+    _, _, batched = prop.stage1_logits(layouts, progress, best)
+    for k in range(5):
+        _, _, alone = prop.stage1_logits([layouts[k]], [progress[k]], [best[k]])
+        assert torch.allclose(batched.item_logits[k], alone.item_logits[0], atol=1e-4)
+        assert torch.allclose(batched.rotation_logits[k], alone.rotation_logits[0], atol=1e-4)
+    # and the same seed draws the same actions, batched
+    a = PolicyProposer(inst, checkpoint, SearchConfig(), seed=3).propose(cache, layouts, progress, best,
+                                                                         np.random.default_rng(1))
+    b = PolicyProposer(inst, checkpoint, SearchConfig(), seed=3).propose(cache, layouts, progress, best,
+                                                                         np.random.default_rng(1))
+    assert [(c, r) for c, r, _ in a] == [(c, r) for c, r, _ in b]
+
+
+@pytest.mark.parametrize("stage2, accept", [("exact", "improve"), ("policy", "always")])
+def test_policy_guided_solve_is_valid_and_deterministic(checkpoint, stage2, accept):
+    inst = load_instance(EXAMPLES / "holes.json")
+    cfg = {"policy_stage2": stage2, "policy_accept": accept, "policy_episodes": 4, "policy_mix": 0.7}
+    a = solve(inst, moves=40, workers=1, seed=2, config=cfg, policy=str(checkpoint))
+    b = solve(inst, moves=40, workers=1, seed=2, config=cfg, policy=str(checkpoint))
+    assert a.problems() == [] and a.stats["policy"] == str(checkpoint)
+    assert a.occupancy == b.occupancy and a.placements == b.placements
+
+
+def test_config_round_trip_and_validation(tmp_path):
+    cfg = SearchConfig(policy_episodes=8, policy_mix=0.25, policy_stage2="policy", policy_temperature=0.7)
+    assert SearchConfig.from_dict(json.loads(json.dumps(cfg.to_dict()))) == cfg
+    for bad in ({"policy_stage2": "x"}, {"policy_accept": "x"}, {"policy_mix": 2}, {"nope": 1}):
+        with pytest.raises(ValueError):
+            SearchConfig.from_dict(bad)
+
+
+def test_auto_uses_a_shipped_checkpoint_only_when_it_helps():
+    inst = load_instance(EXAMPLES / "pcb4.json")
+    path = shipped_checkpoint(inst)
+    if path is not None:
+        assert path.exists()
+    assert solve(inst, moves=5, workers=1, policy="none").stats["policy"] is None
