@@ -238,6 +238,47 @@ def _cmd_solve_many(args) -> int:
     return EXIT_INVALID if failed else 0
 
 
+def _cmd_study(args) -> int:
+    from .api import resolve_policy
+    from .bench import kit_files
+    from .instance import load_instance
+
+    kits = [load_instance(p) for p in kit_files(args.paths)]
+    if args.trials < 1 or args.workers < 1:
+        raise InputError("--trials and --workers must be >= 1")
+    from search.config import SearchConfig
+    from search.study import best_config, run_study, write_config
+
+    base = SearchConfig()
+    if args.config:
+        try:
+            base = SearchConfig.from_dict(json.loads(Path(args.config).read_text()))
+        except (OSError, json.JSONDecodeError, TypeError, ValueError) as e:
+            raise InputError(f"{args.config}: {e}") from None
+    if args.policy:
+        from dataclasses import replace
+
+        base = replace(base, policy=resolve_policy(kits[0], args.policy))
+    storage = args.storage or f"sqlite:///{Path(args.out).with_suffix('.db')}"
+    try:
+        study = run_study(kits, parse_budget(args.budget), args.trials, storage, args.study_name, args.workers,
+                          base, args.seed, log=lambda line: print(line, file=sys.stderr, flush=True))
+    except ImportError as e:
+        raise InputError(f"--storage {storage}: {e} (PostgreSQL: pip install psycopg2-binary and use "
+                         "postgresql+psycopg2://...)") from None
+    except Exception as e:  # the storage layer's errors (bad URL, unreachable server) end in one line
+        if type(e).__module__.split(".")[0] not in ("sqlalchemy", "optuna"):
+            raise
+        raise InputError(f"--storage {storage}: {str(e).splitlines()[0]}") from None
+    done = [t for t in study.trials if t.value is not None]
+    if not done:
+        raise InputError("no trial finished")
+    write_config(best_config(study, base), args.out)
+    print(f"best trial {study.best_trial.number}: mean occupancy {study.best_value:.4%} over {len(kits)} kits "
+          f"({len(study.trials)} trials in {storage}) -> {args.out}")
+    return 0
+
+
 TIERS = {"p4": 4, "p8": 8}
 
 
@@ -331,6 +372,19 @@ def build_parser() -> argparse.ArgumentParser:
     sm.add_argument("--scheduler", default=None, help="dask scheduler / ray address (default: a local cluster)")
     sm.add_argument("--seed", type=int, default=0)
     sm.set_defaults(run=_cmd_solve_many)
+    st = sub.add_parser("study", help="optuna study of how the budget is spent; writes the best --config")
+    st.add_argument("paths", nargs="+", help="kit files or folders of them")
+    st.add_argument("--budget", default="60s", help="per kit and trial")
+    st.add_argument("--trials", type=int, default=20)
+    st.add_argument("--storage", default=None, help="optuna storage URL (default sqlite:///<out>.db; "
+                    "postgresql://... for a study shared by several machines)")
+    st.add_argument("--study-name", default="hybridnest")
+    st.add_argument("--workers", type=int, default=2)
+    st.add_argument("--policy", default=None, help="tune the policy's knobs too: a checkpoint or auto")
+    st.add_argument("--config", default=None, help="the configuration to start from")
+    st.add_argument("--seed", type=int, default=0)
+    st.add_argument("--out", default="study.json", help="the best configuration (for solve --config)")
+    st.set_defaults(run=_cmd_study)
     im = sub.add_parser("import", help="board outlines from DXF, SVG, GeoJSON or WKT into a kit")
     im.add_argument("files", nargs="+")
     im.add_argument("-o", "--out", required=True, help="the kit (instance JSON)")

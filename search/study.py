@@ -1,0 +1,100 @@
+"""Budget studies (`hybridnest study`): optuna tunes how a search spends its budget.
+
+A trial is a `SearchConfig` (episode length, elite buffer size and resampling rate, the move mix,
+rotation proposals, and with a policy: episodes per worker, temperature, policy/heuristic mix,
+stage 2); its objective is the mean occupancy over the given kits, each solved with the same
+budget, seed and workers. The running mean is reported after every kit so the median pruner can
+stop hopeless trials early. Storage: SQLite by default; an RDB URL (PostgreSQL) shared by several
+machines running the same command turns the study into a distributed one (optuna coordinates
+the trials through the database).
+"""
+
+from __future__ import annotations
+
+import json
+import time
+from dataclasses import replace
+from pathlib import Path
+
+import optuna
+
+from hybridnest.instance import Instance
+
+from .config import SearchConfig
+
+
+def suggest(trial: optuna.Trial, base: SearchConfig) -> SearchConfig:
+    """The search space around `base` (its policy, if any, stays)."""
+    cfg = replace(
+        base,
+        episode_moves=trial.suggest_int("episode_moves", 40, 400, log=True),
+        elite_min=trial.suggest_int("elite_min", 2, 32, log=True),
+        elite_fraction=trial.suggest_float("elite_fraction", 1e-4, 1e-2, log=True),
+        elite_rate=trial.suggest_float("elite_rate", 0.0, 0.9),
+        boundary_pick=trial.suggest_float("boundary_pick", 0.0, 1.0),
+        ruin_rate=trial.suggest_float("ruin_rate", 0.0, 0.5),
+        keep_rotation=trial.suggest_float("keep_rotation", 0.1, 0.6),
+        nudge_rotation=trial.suggest_float("nudge_rotation", 0.0, 0.4),
+        aligned_rotation=trial.suggest_float("aligned_rotation", 0.0, 0.3),
+        nfp_time_share=trial.suggest_float("nfp_time_share", 0.2, 0.9),
+    )
+    if base.policy:
+        cfg = replace(
+            cfg,
+            policy_episodes=trial.suggest_int("policy_episodes", 1, 64, log=True),
+            policy_mix=trial.suggest_float("policy_mix", 0.0, 1.0),
+            policy_temperature=trial.suggest_float("policy_temperature", 0.3, 2.0, log=True),
+            policy_stage2=trial.suggest_categorical("policy_stage2", ["exact", "policy"]),
+        )
+    return cfg
+
+
+def run_study(kits: list[Instance], budget: float, trials: int, storage: str, name: str, workers: int,
+              base: SearchConfig, seed: int = 0, log=print) -> optuna.Study:
+    from hybridnest.api import solve
+
+    def objective(trial: optuna.Trial) -> float:
+        cfg = suggest(trial, base)
+        scores = []
+        for k, inst in enumerate(kits):
+            scores.append(solve(inst, budget=budget, seed=seed, workers=workers, config=cfg).occupancy)
+            trial.report(sum(scores) / len(scores), k)
+            if trial.should_prune():
+                raise optuna.TrialPruned()
+        mean = sum(scores) / len(scores)
+        log(f"trial {trial.number}: mean occupancy {mean:.4%}")
+        return mean
+
+    optuna.logging.set_verbosity(optuna.logging.WARNING)
+    study = open_study(storage, name, seed)
+    study.optimize(objective, n_trials=trials)
+    return study
+
+
+def open_study(storage: str, name: str, seed: int, retries: int = 4) -> optuna.Study:
+    """Create or join the study. Processes starting together on an empty database race to create
+    optuna's tables; the losers retry and join."""
+
+    def create() -> optuna.Study:
+        return optuna.create_study(study_name=name, storage=storage, direction="maximize", load_if_exists=True,
+                                   sampler=optuna.samplers.TPESampler(seed=seed),
+                                   pruner=optuna.pruners.MedianPruner(n_startup_trials=3))
+
+    if storage.startswith(("postgresql", "mysql")):
+        for attempt in range(retries):
+            try:
+                return create()
+            except ImportError:
+                raise
+            except Exception:  # noqa: BLE001 - the schema race surfaces as a driver-specific error
+                time.sleep(1.0 + attempt)
+    return create()
+
+
+def best_config(study: optuna.Study, base: SearchConfig) -> SearchConfig:
+    """The best trial's configuration, as a complete `SearchConfig`."""
+    return replace(base, **study.best_trial.params)
+
+
+def write_config(cfg: SearchConfig, path: str | Path) -> None:
+    Path(path).write_text(json.dumps(cfg.to_dict(), indent=1) + "\n")
