@@ -66,7 +66,8 @@ def solve(instance: Instance | str | Path | dict, budget: float = 60.0, seed: in
     best = max(results, key=lambda r: r.occupancy)  # first worker wins ties: deterministic
     stats.update(wall_s=round(time.perf_counter() - t0, 3), time_to_best_s=round(best.time_to_best_s, 3),
                  moves=sum(r.moves for r in results), moves_best_worker=best.moves,
-                 episodes=sum(r.episodes for r in results), nfps_computed=sum(r.nfps for r in results))
+                 episodes=sum(r.episodes for r in results), nfps_computed=sum(r.nfps for r in results),
+                 policy_model_s=round(sum(r.model_s for r in results), 3))
     sol = finished_solution(inst, best.layout, stats)
     problems = sol.problems()
     if problems:  # never hand out an invalid layout

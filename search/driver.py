@@ -37,6 +37,7 @@ class WorkerResult:
     nfps: int = 0
     time_to_best_s: float = 0.0
     wall_s: float = 0.0
+    model_s: float = 0.0       # in the policy's forward passes
     elites: list = field(default_factory=list)
 
 
@@ -155,4 +156,5 @@ def run_worker(inst: Instance, seed: int, worker: int, budget_s: float | None, m
         res.layout = construct(inst, cache, rotations.draw, rng)
         res.occupancy = total / layout_cost(inst, res.layout)
     res.nfps, res.wall_s, res.elites = cache.computed, time.perf_counter() - t0, elite.entries()[:4]
+    res.model_s = proposer.model_s if proposer is not None else 0.0
     return res

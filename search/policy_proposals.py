@@ -10,6 +10,7 @@ logits divided by `policy_temperature`.
 
 from __future__ import annotations
 
+import time
 from pathlib import Path
 
 import numpy as np
@@ -17,7 +18,7 @@ import numpy as np
 from hybridnest.env import LayoutView
 from hybridnest.forbidden import Placement, best_placement
 from hybridnest.instance import Instance
-from hybridnest.layout import Layout
+from hybridnest.layout import Layout, layout_cost
 from hybridnest.nfp_cache import NFPCache
 from hybridnest.verify import placement_problem
 
@@ -54,6 +55,7 @@ class PolicyProposer:
         self.inst, self.cfg = inst, cfg
         self.view = LayoutView(inst)
         self.gen = torch.Generator().manual_seed(int(np.random.default_rng([seed, 17]).integers(2**62)))
+        self.model_s = 0.0   # time in forward passes (the rest of a policy move is geometry)
 
     def _sample(self, logits):
         probs = self.torch.softmax(logits.float() / self.cfg.policy_temperature, dim=-1)
@@ -65,9 +67,12 @@ class PolicyProposer:
 
         obs = [self.view.observe(lay, p, b) for lay, p, b in zip(layouts, progress, best)]
         ob = observation_batch(obs)
+        t0 = time.perf_counter()
         with self.torch.no_grad():
             h = self.model.represent_polygons(ob["contours"], ob["mask"], ob["scalars"])
-            return h, ob["mask"], self.model.stage1(h, ob["mask"])
+            out = h, ob["mask"], self.model.stage1(h, ob["mask"])
+        self.model_s += time.perf_counter() - t0
+        return out
 
     def propose(self, cache: NFPCache, layouts: list[Layout], progress: list[float], best: list[float],
                 rng: np.random.Generator) -> list[tuple[int, float, Placement | None]]:
@@ -83,8 +88,11 @@ class PolicyProposer:
             return [(c, rot, best_placement(self.inst, cache, lay, c, rot, rng))
                     for lay, (c, rot) in zip(layouts, moves)]
         bounds = [self.view.boundary(cache, lay, c, rot) for lay, (c, rot) in zip(layouts, moves)]
+        bb = boundary_batch([b for b, _ in bounds])
+        t0 = time.perf_counter()
         with self.torch.no_grad():
-            logits = self.model.stage2(h, mask, item, rot_bin, **boundary_batch([b for b, _ in bounds]))
+            logits = self.model.stage2(h, mask, item, rot_bin, **bb)
+        self.model_s += time.perf_counter() - t0
         choice = self._sample(logits)
         out = []
         for lay, (c, rot), (_, pts), j in zip(layouts, moves, bounds, choice.tolist()):
@@ -94,7 +102,5 @@ class PolicyProposer:
                 continue
             trial = lay.copy()
             trial.rotation[c], trial.translation[c] = rot, point
-            from hybridnest.layout import layout_cost
-
             out.append((c, rot, Placement(point.copy(), layout_cost(self.inst, trial), 0.0)))
         return out
