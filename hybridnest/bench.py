@@ -158,9 +158,10 @@ def tables(rows: list[dict], budget: float | None = None) -> str:
     reference) and the per kit x seed occupancy table, as Markdown."""
     cells = _cells(rows, budget)
     solvers = list(dict.fromkeys(r["solver"] for r in rows))
+    ref = REFERENCE if REFERENCE in solvers else solvers[-1]
+    solvers = [s for s in solvers if s != ref] + [ref]      # the reference's columns come last
     seeds = sorted({int(r["seed"]) for r in rows})
     tiers = list(dict.fromkeys(t for t, _, _ in cells))
-    ref = REFERENCE if REFERENCE in solvers else solvers[-1]
     out = [f"Gaps in percentage points of occupancy against {ref} (positive: better than {ref}).", "",
            "| tier | solver | kits | avg mean gap | avg best gap | win/loss (mean) | failed runs |",
            "|---|---|---:|---:|---:|---:|---:|"]
