@@ -110,6 +110,15 @@ def boards(loops: list[Ring], where: str, split: bool) -> list[tuple[Ring, list[
     return [(o, h) for o, h, _, _ in found]
 
 
+def _sort_polyline(pts: np.ndarray, is_closed: bool, closed: list, pieces: list) -> None:
+    """A flattened polyline is a loop (closed, or ending where it starts) or a piece of a chain."""
+    meets = np.hypot(*(pts[-1] - pts[0])) <= JOIN_TOLERANCE
+    if is_closed or meets:
+        closed.append(pts[:-1] if meets else pts)
+    else:
+        pieces.append(pts)
+
+
 # -- DXF -----------------------------------------------------------------------------------
 def dxf_loops(path: Path, tolerance: float) -> list[Ring]:
     import ezdxf
@@ -131,13 +140,8 @@ def dxf_loops(path: Path, tolerance: float) -> list[Ring]:
         if len(pts) < 2:
             continue
         is_closed = kind in ("CIRCLE",) or (kind in ("LWPOLYLINE", "POLYLINE") and e.is_closed) or \
-            (kind == "SPLINE" and e.closed) or np.hypot(*(pts[-1] - pts[0])) <= JOIN_TOLERANCE
-        if is_closed:
-            if np.hypot(*(pts[-1] - pts[0])) <= JOIN_TOLERANCE:
-                pts = pts[:-1]
-            closed.append(pts)
-        else:
-            pieces.append(pts)
+            (kind == "SPLINE" and e.closed)
+        _sort_polyline(pts, is_closed, closed, pieces)
     return closed + (chain_loops(pieces, str(path)) if pieces else [])
 
 
@@ -171,12 +175,7 @@ def svg_loops(path: Path, tolerance: float) -> list[Ring]:
             if len(ring) < 2:
                 continue
             ring[:, 1] = -ring[:, 1]   # SVG's y points down
-            if is_closed or np.hypot(*(ring[-1] - ring[0])) <= JOIN_TOLERANCE:
-                if np.hypot(*(ring[-1] - ring[0])) <= JOIN_TOLERANCE:
-                    ring = ring[:-1]
-                closed.append(ring)
-            else:
-                pieces.append(ring)
+            _sort_polyline(ring, is_closed, closed, pieces)
     return closed + (chain_loops(pieces, str(path)) if pieces else [])
 
 
