@@ -304,7 +304,7 @@ def _cmd_train(args) -> int:
         info = ckpt.get("kits", {})
     else:
         run = Args(seed=args.seed, total_steps=args.steps or Args.total_steps, num_envs=args.envs,
-                   env_workers=args.env_workers)
+                   env_workers=args.env_workers, imitation_samples=args.imitation)
         info = {"tier": args.tier, "instances": args.instances or [], "dataset": None if args.instances else args.dataset}
     if run.num_envs < 1 or run.env_workers < 1:
         raise InputError("--envs and --env-workers must be >= 1")
@@ -411,6 +411,8 @@ def build_parser() -> argparse.ArgumentParser:
     t.add_argument("--seed", type=int, default=0)
     t.add_argument("--time-limit", default=None, help="stop this call after the update that passes it (e.g. 2h)")
     t.add_argument("--snapshot-every", type=int, default=0, help="keep a policy snapshot every N updates")
+    t.add_argument("--imitation", type=int, default=0,
+                   help="first clone the heuristic's choices on this many states (0: PPO from scratch)")
     t.set_defaults(run=_cmd_train)
     d = sub.add_parser("dataset", help="the polygon dataset of natural outlines")
     dsub = d.add_subparsers(dest="dataset_command", required=True, parser_class=_Parser)

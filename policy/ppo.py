@@ -64,6 +64,9 @@ class Args:
     target_kl: float = 0.02
     bf16: str = "auto"              # auto: on CUDA with bf16 support; "on" / "off" to force
     reward_scale: float = 100.0     # occupancy in percentage points: the max-reward is ~1e-3 per step
+    imitation_samples: int = 0      # a fresh run first clones the heuristic on this many states
+    imitation_epochs: int = 4       # (policy/imitation.py; 0 samples: PPO from scratch, as the seed)
+    imitation_lr: float = 3e-4
 
     @property
     def steps_per_update(self) -> int:
@@ -302,6 +305,12 @@ def train(args: Args, kits: KitSource, out: Path, resume: Path | None = None, lo
         core.load_state_dict(ckpt["model"])
         optimizer.load_state_dict(ckpt["optimizer"])
         start_update, wall0 = ckpt["update"], ckpt["wall_s"]
+    if resume is None and args.imitation_samples > 0:
+        from .imitation import heuristic_samples, imitate
+
+        samples = heuristic_samples(kits, args.imitation_samples, args.seed + 1000 * rank)
+        imitate(core, samples, args.imitation_epochs, args.imitation_lr, args.minibatch_size, args.seed,
+                log=log if rank == 0 else (lambda _: None))
     model: nn.Module = _Evaluate(core)
     if distributed:
         model = nn.parallel.DistributedDataParallel(model, device_ids=[device.index] if device.type == "cuda" else None)

@@ -155,3 +155,18 @@ def test_evaluation_scores_the_best_occupancy_reached(model):
     kits = [load_instance(EXAMPLES / "pcb4.json"), star_kit(3, 2)]
     out = evaluate(model, kits, episodes=2, steps=4, env_workers=1)
     assert len(out["per_kit"]) == 2 and out["mean_best_occupancy"] >= out["start_occupancy"] - 1e-12
+
+
+def test_imitation_learns_the_heuristic_choices():
+    from policy.imitation import heuristic_samples, imitate, rotation_bin
+
+    assert rotation_bin(10.0, 10.0) == 360 and rotation_bin(350.0, 10.0) == 400
+    kits = KitSource([load_instance(EXAMPLES / "pcb4.json")])
+    samples = heuristic_samples(kits, 24, seed=0, episode_moves=12)
+    assert len(samples) == 24
+    for s in samples:   # the target point is a real ∂F point of a real patch
+        assert s["bound"].valid[s["place"] // PATCH]
+    torch.manual_seed(0)
+    model = ActorCritic()
+    losses = imitate(model, samples, epochs=6, lr=1e-3, minibatch=8, seed=0, log=lambda _: None)
+    assert losses[-1] < losses[0]
