@@ -311,6 +311,10 @@ def train(args: Args, kits: KitSource, out: Path, resume: Path | None = None, lo
         samples = heuristic_samples(kits, args.imitation_samples, args.seed + 1000 * rank)
         imitate(core, samples, args.imitation_epochs, args.imitation_lr, args.minibatch_size, args.seed,
                 log=log if rank == 0 else (lambda _: None))
+        if snapshot_every and rank == 0:   # the imitated prior, before any PPO update
+            out.parent.mkdir(parents=True, exist_ok=True)
+            save_policy(core, snapshot_path(out, 0), {"update": 0, "env_steps": 0, "wall_s": 0.0,
+                                                      "kits": kit_info or {}})
     model: nn.Module = _Evaluate(core)
     if distributed:
         model = nn.parallel.DistributedDataParallel(model, device_ids=[device.index] if device.type == "cuda" else None)
