@@ -170,3 +170,26 @@ def test_imitation_learns_the_heuristic_choices():
     model = ActorCritic()
     losses = imitate(model, samples, epochs=6, lr=1e-3, minibatch=8, seed=0, log=lambda _: None)
     assert losses[-1] < losses[0]
+
+
+def test_data_parallel_training_with_torchrun_on_cpu(tmp_path):
+    import shutil
+    import subprocess
+    import sys
+
+    if shutil.which("torchrun") is None:
+        pytest.skip("torchrun is not on PATH")
+    script = tmp_path / "run.py"
+    script.write_text(
+        "import sys\nfrom pathlib import Path\n"
+        f"sys.path.insert(0, {str(EXAMPLES.parent)!r})\n"
+        "from hybridnest import load_instance\nfrom hybridnest.env import KitSource\n"
+        "from policy.ppo import Args, train\n"
+        "args = Args(total_steps=24, num_envs=2, env_workers=1, episode_steps=6, warmup_steps=2,\n"
+        "            minibatch_size=4, update_epochs=2, adv_filter=0.0)\n"
+        f"train(args, KitSource([load_instance({str(EXAMPLES / 'pcb4.json')!r})]), Path({str(tmp_path / 'ck.pt')!r}),"
+        " log=lambda _: None)\n")
+    p = subprocess.run(["torchrun", "--standalone", "--nproc_per_node", "2", str(script)], capture_output=True,
+                       text=True, timeout=600)
+    assert p.returncode == 0, p.stderr[-2000:]
+    assert torch.load(tmp_path / "ck.pt", weights_only=False)["update"] == 2   # gloo all-reduce on CPU
