@@ -309,7 +309,10 @@ def _cmd_train(args) -> int:
     if run.num_envs < 1 or run.env_workers < 1:
         raise InputError("--envs and --env-workers must be >= 1")
     if info.get("instances"):
-        kits = KitSource([load_instance(p) for p in info["instances"]])
+        try:
+            kits = KitSource([load_instance(p) for p in info["instances"]])
+        except ValueError as e:
+            raise InputError(f"--instances: {e}") from None
         too_many = [k.name for k in kits.instances if len(k.copies) > 8]
         if too_many:
             raise InputError(f"--instances: {too_many[0]} has more than 8 copies (the critic's limit)")

@@ -258,6 +258,8 @@ class KitSource:
                  n_items: int = 4):
         if not instances and dataset is None:
             raise ValueError("KitSource needs instances or a dataset")
+        if any(len(k.copies) < 2 for k in instances or []):
+            raise ValueError("training kits need at least 2 copies (a lone copy has no ∂F)")
         self.instances, self.dataset, self.split, self.n_items = list(instances or []), dataset, split, n_items
 
     def draw(self, rng: np.random.Generator) -> Instance:

@@ -69,7 +69,7 @@ def run_worker(inst: Instance, seed: int, worker: int, budget_s: float | None, m
     rotations = RotationProposal(inst, cfg)
     elite = EliteBuffer(cfg.elite_fraction, cfg.elite_min)
     proposer = None
-    if cfg.policy:
+    if cfg.policy and len(inst.copies) >= 2:   # a lone copy has no ∂F to choose on
         from .policy_proposals import PolicyProposer
 
         proposer = PolicyProposer(inst, cfg.policy, cfg, seed * 1000 + worker)
