@@ -1,6 +1,7 @@
 """PPO for the learning-to-improve nesting MDP, in one file (CleanRL's ppo.py is the model;
 seed appendix A and DESIGN §5 give every number).
 
+A fresh run may first clone the search heuristic (`imitation_samples`, policy/imitation.py).
 One update:
   1. rollout: `num_envs` episodes of `episode_steps` steps from random constructive layouts of
      freshly drawn kits; the first `warmup_steps` are played by the current policy without being
