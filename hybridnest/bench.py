@@ -57,17 +57,23 @@ def kit_files(paths: list[str]) -> list[Path]:
 
 
 def git_commit() -> str:
+    """The code a run uses: HEAD's short hash, "+dirty" when tracked files differ from it."""
+    here = Path(__file__).parent
     try:
-        return subprocess.run(["git", "rev-parse", "--short", "HEAD"], capture_output=True, text=True,
-                              cwd=Path(__file__).parent, timeout=10).stdout.strip()
+        head = subprocess.run(["git", "rev-parse", "--short", "HEAD"], capture_output=True, text=True,
+                              cwd=here, timeout=10).stdout.strip()
+        dirty = subprocess.run(["git", "status", "--porcelain", "--untracked-files=no"], capture_output=True,
+                               text=True, cwd=here, timeout=10).stdout.strip()
     except (OSError, subprocess.SubprocessError):
         return ""
+    return head + ("+dirty" if head and dirty else "")
 
 
 def run_one(solver: str, kit: Path, budget: float, seed: int, workers: int, folder: Path) -> dict:
     inst = load_instance(kit)
     out = folder / f"{inst.name}.{solver}.s{seed}.json"
     cmd = solver_command(solver, kit, budget, seed, workers, out)
+    commit = git_commit()   # before the run: the code it starts with
     t0 = time.perf_counter()
     try:
         proc = subprocess.run(cmd, capture_output=True, text=True, timeout=budget + GRACE_S)
@@ -75,7 +81,7 @@ def run_one(solver: str, kit: Path, budget: float, seed: int, workers: int, fold
     except subprocess.TimeoutExpired:
         failure = f"killed after {budget + GRACE_S:.0f}s"
     row = {"tier": kit.parent.name, "kit": inst.name, "seed": seed, "solver": solver, "budget_s": budget,
-           "workers": workers, "process_s": round(time.perf_counter() - t0, 2), "commit": git_commit(),
+           "workers": workers, "process_s": round(time.perf_counter() - t0, 2), "commit": commit,
            "solution": str(out), "occupancy": "", "width": "", "height": "", "wall_s": "", "valid": 0,
            "problem": failure}
     if not failure and out.exists():
