@@ -69,3 +69,17 @@ def test_auto_uses_a_shipped_checkpoint_only_when_it_helps():
     if path is not None:
         assert path.exists()
     assert solve(inst, moves=5, workers=1, policy="none").stats["policy"] is None
+
+
+def test_shipped_checkpoints_load_and_act():
+    from search.policy_proposals import CHECKPOINT_DIR
+
+    shipped = sorted(CHECKPOINT_DIR.glob("p[48].pt"))
+    if not shipped:
+        pytest.skip("no shipped checkpoint")
+    inst = load_instance(EXAMPLES / "pcb4.json")
+    for path in shipped:
+        record = json.loads(path.with_suffix(".json").read_text())
+        assert record["tier"] == path.stem and path.stat().st_size < 20e6
+        sol = solve(inst, moves=24, workers=1, policy=str(path), config={"policy_episodes": 4, "policy_mix": 1.0})
+        assert sol.problems() == [] and sol.stats["policy"] == str(path)
