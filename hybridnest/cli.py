@@ -88,6 +88,20 @@ def _instance(args):
         raise InputError(f"--strip-height {args.strip_height:g}: {e}") from None
 
 
+def _search_config(path: str | None):
+    """The SearchConfig a --config JSON file gives (defaults without one)."""
+    from search.config import SearchConfig
+
+    if not path:
+        return SearchConfig()
+    try:
+        return SearchConfig.from_dict(json.loads(Path(path).read_text()))
+    except (OSError, json.JSONDecodeError) as e:
+        raise InputError(f"{path}: cannot read the config: {e}") from None
+    except (TypeError, ValueError) as e:
+        raise InputError(f"{path}: {e}") from None
+
+
 def _cmd_solve(args) -> int:
     from .api import solve
     from .instance import load_instance
@@ -95,12 +109,7 @@ def _cmd_solve(args) -> int:
 
     inst = _instance(args)
     warm = load_solution(inst, args.warm_start) if args.warm_start else None
-    config = None
-    if args.config:
-        try:
-            config = json.loads(Path(args.config).read_text())
-        except (OSError, json.JSONDecodeError) as e:
-            raise InputError(f"{args.config}: cannot read the config: {e}") from None
+    cfg = _search_config(args.config)
     budget = parse_budget(args.budget)
     if args.workers is not None and args.workers < 1:
         raise InputError("--workers: must be >= 1")
@@ -120,12 +129,6 @@ def _cmd_solve(args) -> int:
     signal.signal(signal.SIGINT, on_signal)
     signal.signal(signal.SIGTERM, on_signal)
     progress = Progress(None if args.moves is not None else budget, args.quiet)
-    try:
-        from search.config import SearchConfig
-
-        cfg = SearchConfig.from_dict(config or {})
-    except (TypeError, ValueError) as e:
-        raise InputError(f"{args.config}: {e}") from None
     sol = solve(inst, budget=budget, seed=args.seed, workers=args.workers, moves=args.moves,
                 warm_start=warm, config=cfg, out=out, on_progress=progress, stop=stop, policy=args.policy)
     progress.close()
@@ -246,15 +249,9 @@ def _cmd_study(args) -> int:
     kits = [load_instance(p) for p in kit_files(args.paths)]
     if args.trials < 1 or args.workers < 1:
         raise InputError("--trials and --workers must be >= 1")
-    from search.config import SearchConfig
     from search.study import best_config, run_study, write_config
 
-    base = SearchConfig()
-    if args.config:
-        try:
-            base = SearchConfig.from_dict(json.loads(Path(args.config).read_text()))
-        except (OSError, json.JSONDecodeError, TypeError, ValueError) as e:
-            raise InputError(f"{args.config}: {e}") from None
+    base = _search_config(args.config)
     if args.policy:
         from dataclasses import replace
 

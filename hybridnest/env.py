@@ -182,19 +182,23 @@ class NestingEnv:
 
 
 # -- many environments ---------------------------------------------------------------------
+def _dispatch(envs: Sequence[NestingEnv], cmd: str, args: Sequence) -> list:
+    """One VecEnv command on a group of environments (in-process or in a worker)."""
+    if cmd == "reset":
+        return [e.reset(inst, seed) for e, (inst, seed) in zip(envs, args)]
+    if cmd == "boundary":
+        return [e.boundary(c, k) for e, (c, k) in zip(envs, args)]
+    return [(*e.place(j), e.observe()) for e, j in zip(envs, args)]
+
+
 def _serve(conn, episode_steps: int, count: int) -> None:
     envs = [NestingEnv(episode_steps) for _ in range(count)]
     while True:
         cmd, args = conn.recv()
-        if cmd == "reset":
-            conn.send([e.reset(inst, seed) for e, (inst, seed) in zip(envs, args)])
-        elif cmd == "boundary":
-            conn.send([e.boundary(c, k) for e, (c, k) in zip(envs, args)])
-        elif cmd == "place":
-            conn.send([(*e.place(j), e.observe()) for e, j in zip(envs, args)])
-        elif cmd == "close":
+        if cmd == "close":
             conn.close()
             return
+        conn.send(_dispatch(envs, cmd, args))
 
 
 class VecEnv:
@@ -220,12 +224,7 @@ class VecEnv:
 
     def _call(self, cmd: str, args: Sequence) -> list:
         if not self.conns:
-            envs = self.envs
-            if cmd == "reset":
-                return [e.reset(inst, seed) for e, (inst, seed) in zip(envs, args)]
-            if cmd == "boundary":
-                return [e.boundary(c, k) for e, (c, k) in zip(envs, args)]
-            return [(*e.place(j), e.observe()) for e, j in zip(envs, args)]
+            return _dispatch(self.envs, cmd, args)
         for conn, s in zip(self.conns, self.slices):
             conn.send((cmd, [args[i] for i in s]))
         out: list = []
