@@ -9,13 +9,21 @@ import os
 
 DEFAULT_ROTATION_BINS = 720  # 0.5 degrees, the seed's resolution
 
-# Clipper works on integers: coordinates are multiplied by CLIPPER_RANGE / length_scale, so every
-# coordinate the engine produces stays below 2**30 and Clipper keeps to its fast 64-bit path.
-CLIPPER_RANGE = 1e8
+# Polygon booleans run in Clipper2 (through manifold3d), which rounds coordinates to 1e-8:
+# lengths go in multiplied by CLIPPER_RANGE / length_scale, so a layout spans at most ~1e3 and
+# the rounding stays ~1e-11 of the length scale, far below the collision margin.
+CLIPPER_RANGE = 1e3
+
+# No-fit polygons cut the longer outline into slabs of about SLAB_VERTICES vertices (at most
+# MAX_SLABS) along oblique parallel lines at SLAB_DEGREES, and union the slabs' sums
+# (hybridnest/nfp.py; measured in scripts/bench_engine.py).
+SLAB_VERTICES = 30
+MAX_SLABS = 8
+SLAB_DEGREES = 21.27
 
 # Every collision shape is its outline offset outward by this (relative) margin, so placements
 # that touch on a no-fit-polygon boundary still leave the true outlines strictly apart, far
-# above Clipper's rounding (~1e-8 relative). The verifier can then be strict.
+# above Clipper2's rounding (see CLIPPER_RANGE). The verifier can then be strict.
 COLLISION_MARGIN = 1e-6
 
 # The verifier accepts a spacing shortfall of at most this (relative) amount: float round-off.

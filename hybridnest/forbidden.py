@@ -13,9 +13,8 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
-import pyclipper
 
-from .geometry import Ring, from_clipper, resample_ring, rotate, to_clipper
+from .geometry import Ring, region, region_rings, resample_ring, rotate
 from .instance import Instance
 from .layout import Layout, copy_boxes
 from .nfp_cache import NFPCache
@@ -37,10 +36,7 @@ def forbidden_boundary(inst: Instance, cache: NFPCache, layout: Layout, c: int, 
                               copies[c], rot)
     if len(others) <= 1:
         return rings
-    pc = pyclipper.Pyclipper()
-    pc.AddPaths([to_clipper(r, cache.scale) for r in rings], pyclipper.PT_SUBJECT, True)
-    return [from_clipper(p, cache.scale) for p in
-            pc.Execute(pyclipper.CT_UNION, pyclipper.PFT_POSITIVE, pyclipper.PFT_POSITIVE)]
+    return region_rings(region(rings, cache.scale), cache.scale)
 
 
 def sample_boundary(rings: list[Ring], n: int, rng: np.random.Generator) -> np.ndarray:

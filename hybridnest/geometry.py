@@ -1,7 +1,7 @@
 """Plain polygon geometry on numpy rings.
 
 A ring is a float64 array of shape (n, 2) without the closing point. Outlines are kept
-counter-clockwise and holes clockwise (the orientation Clipper's positive fill rule expects).
+counter-clockwise and holes clockwise (the orientation the positive fill rule expects).
 """
 
 from __future__ import annotations
@@ -10,7 +10,7 @@ import math
 
 import numba
 import numpy as np
-import pyclipper
+from manifold3d import CrossSection, FillRule, JoinType
 
 Ring = np.ndarray
 
@@ -97,24 +97,25 @@ def resample_ring(ring: Ring, n: int) -> np.ndarray:
     return closed[idx] * (1 - t) + closed[idx + 1] * t
 
 
-def to_clipper(ring: Ring, scale: float) -> np.ndarray:
-    return np.round(ring * scale).astype(np.int64)
+def region(rings: list[Ring], scale: float) -> CrossSection:
+    """The positive-winding region of `rings`, as a Clipper2 region (manifold3d's CrossSection,
+    which rounds to 1e-8: coordinates go in multiplied by `scale`, see CLIPPER_RANGE)."""
+    return CrossSection([r * scale for r in rings], FillRule.Positive)
 
 
-def from_clipper(path, scale: float) -> Ring:
-    return np.asarray(path, dtype=np.float64) / scale
+def region_rings(section: CrossSection, scale: float) -> list[Ring]:
+    """The rings of a region made by `region` at the same scale: outlines CCW, holes CW."""
+    return [np.asarray(p, dtype=np.float64) / scale for p in section.to_polygons()]
 
 
 def offset_polygon(outline: Ring, holes: list[Ring], delta: float, scale: float) -> list[Ring]:
-    """Outline grown and holes shrunk by `delta`, conservatively (mitred corners contain the
-    rounded offset). Returns rings, outlines CCW and holes CW; several outlines can result when
-    holes vanish or split."""
+    """Outline grown and holes shrunk by `delta`, conservatively (mitred corners, squared past
+    twice `delta`, contain the rounded offset). Returns rings, outlines CCW and holes CW; several
+    outlines can result when holes vanish or split."""
     if delta <= 0:
         return [outline, *holes]
-    off = pyclipper.PyclipperOffset(miter_limit=2.0)
-    off.AddPaths([to_clipper(r, scale) for r in [outline, *holes]],
-                 pyclipper.JT_MITER, pyclipper.ET_CLOSEDPOLYGON)
-    return [from_clipper(p, scale) for p in off.Execute(delta * scale)]
+    grown = region([oriented(outline, ccw=True), *(oriented(h, ccw=False) for h in holes)], scale)
+    return region_rings(grown.offset(delta * scale, JoinType.Miter, 2.0), scale)
 
 
 @numba.njit(cache=True)

@@ -4,13 +4,17 @@ NFP(A, B) = A ⊕ (−B): the translations of B's reference point (its input ori
 overlaps A. Its boundary is where B touches A; its holes are pockets where B fits inside a hole
 of A without touching.
 
-Method (measured the fastest exact route here: ~8x fewer Clipper edges than a convex-piece
-decomposition of coastline outlines, whose zig-zags make ~r pieces): the full convolution of
+Method (measured the fastest exact route here, scripts/bench_engine.py): the full convolution of
 A's rings with −B (Guibas, Ramshaw & Stolfi: every edge of one ring at every vertex of the other
 whose turn sweeps the edge's direction, backwards at reflex vertices), chained into closed
-cycles in numba, then ONE Clipper union with the positive fill rule. Degenerate inputs whose
-cycles cannot be chained fall back to convolving with convex pieces of B (always exact, slower).
-Holes of the moving polygon are handled by symmetry: NFP(A, B) = N(A, fill B) ∩ −N(B, fill A).
+cycles in numba, whose positive-winding region is the sum; Clipper2's union (via manifold3d)
+extracts it. The union's cost is dominated by the convolution's self-crossings, so the longer
+outline is first cut into a few slabs and the slabs' sums are united (the sum distributes over
+union): ~2.5x faster than one union on coastline outlines; a convex-piece decomposition is the
+far end of that trade and loses (~8x more edges: coastline zig-zags make ~r pieces). Degenerate
+inputs whose cycles cannot be chained fall back to convolving with convex pieces of B (always
+exact, slower). Holes of the moving polygon are handled by symmetry:
+NFP(A, B) = N(A, fill B) ∩ −N(B, fill A).
 """
 
 from __future__ import annotations
@@ -19,11 +23,12 @@ import math
 
 import numba
 import numpy as np
-import pyclipper
 import shapely
+from manifold3d import CrossSection, OpType
 
+from .constants import MAX_SLABS, SLAB_DEGREES, SLAB_VERTICES
 from .decompose import convex_pieces
-from .geometry import Ring, from_clipper, rotate, signed_area, to_clipper
+from .geometry import Ring, region, region_rings, rotate, signed_area
 from .verify import pair_problem
 
 
@@ -170,13 +175,15 @@ def convolution(P, Q):
 
 class Shape:
     """A collision shape prepared for no-fit polygons: its rings (outline CCW, holes CW); the
-    convex pieces of its filled outline are made on first need (degenerate fallback)."""
+    convex pieces of its filled outline (degenerate fallback) and its slabs are made on first
+    need and follow the shape through `rotated`."""
 
-    __slots__ = ("rings", "_pieces")
+    __slots__ = ("rings", "_pieces", "_slabs")
 
-    def __init__(self, rings: list[Ring]):
+    def __init__(self, rings: list[Ring], slabs: list[Ring] | None = None):
         self.rings = [np.ascontiguousarray(r, dtype=np.float64) for r in rings]
         self._pieces: list[Ring] | None = None
+        self._slabs = slabs
 
     @property
     def has_holes(self) -> bool:
@@ -188,16 +195,36 @@ class Shape:
             self._pieces = [np.ascontiguousarray(p) for p in convex_pieces(self.rings[0])]
         return self._pieces
 
+    def slabs(self, scale: float) -> list["Shape"]:
+        """The filled outline cut into hole-free pieces by parallel oblique lines, about
+        SLAB_VERTICES vertices each (`scale` as for `region`)."""
+        if self._slabs is None:
+            outline = self.rings[0]
+            count = min(MAX_SLABS, max(1, len(outline) // SLAB_VERTICES))
+            self._slabs = [outline] if count == 1 else _cut_into_slabs(outline, count, scale)
+        return [Shape([s]) for s in self._slabs]
+
     def rotated(self, degrees: float) -> "Shape":
-        return Shape([rotate(r, degrees) for r in self.rings])
+        slabs = None if self._slabs is None else [rotate(s, degrees) for s in self._slabs]
+        return Shape([rotate(r, degrees) for r in self.rings], slabs)
 
 
-def _clip(subject: list[np.ndarray], clip: list[np.ndarray], op: int, fill: int, scale: float) -> list[Ring]:
-    pc = pyclipper.Pyclipper()
-    pc.AddPaths([to_clipper(c, scale) for c in subject], pyclipper.PT_SUBJECT, True)
-    if clip:
-        pc.AddPaths([to_clipper(c, scale) for c in clip], pyclipper.PT_CLIP, True)
-    return [from_clipper(p, scale) for p in pc.Execute(op, fill, fill)]
+def _cut_into_slabs(outline: Ring, count: int, scale: float) -> list[Ring]:
+    """Pieces of the simple polygon bounded by `outline` between `count - 1` parallel cuts at
+    SLAB_DEGREES, placed at vertex quantiles so the slabs carry equal shares of the outline. The
+    pieces of a simply connected polygon cut by a slab are simply connected (no holes); the
+    oblique angle keeps the cut edges off the axis-parallel edges of CAD outlines, whose exact
+    parallels would break the chaining of the convolution."""
+    flat = rotate(outline, -SLAB_DEGREES)
+    lo, hi = flat.min(axis=0), flat.max(axis=0)
+    pad = 0.01 * float(np.max(hi - lo))
+    cuts = [lo[0] - pad, *np.quantile(flat[:, 0], np.linspace(0.0, 1.0, count + 1)[1:-1]), hi[0] + pad]
+    whole = region([flat], scale)
+    pieces = []
+    for x0, x1 in zip(cuts, cuts[1:]):
+        band = np.array([[x0, lo[1] - pad], [x1, lo[1] - pad], [x1, hi[1] + pad], [x0, hi[1] + pad]])
+        pieces += [rotate(p, SLAB_DEGREES) for p in region_rings(whole ^ region([band], scale), scale)]
+    return [p for p in pieces if len(p) >= 3]
 
 
 def _sum_cycles(a: Shape, b: Shape) -> list[np.ndarray]:
@@ -220,6 +247,18 @@ def _sum_cycles(a: Shape, b: Shape) -> list[np.ndarray]:
     return cycles
 
 
+def _sum_region(a: Shape, b: Shape, scale: float) -> CrossSection:
+    """A ⊕ (−fill B) = ∪ of the sums of one side's slabs with the other side. The union of a few
+    small convolutions is much cheaper than that of one big one: most of Clipper's time goes to
+    the self-crossings of the convolution, which grow with the product of its pieces' sizes.
+    The longer outline is cut (A only when it has no holes, whose cycles need all of A)."""
+    if not a.has_holes and len(a.rings[0]) >= len(b.rings[0]):
+        parts = [region(_sum_cycles(p, b), scale) for p in a.slabs(scale)]
+    else:
+        parts = [region(_sum_cycles(a, q), scale) for q in b.slabs(scale)]
+    return parts[0] if len(parts) == 1 else CrossSection.batch_boolean(parts, OpType.Add)
+
+
 def _true_pockets(rings: list[Ring], a: Shape, b: Shape) -> list[Ring]:
     """Drop holes that are not free placements. Real pockets exist (B trapped in a closed-off
     cavity of A, or inside a hole of A), but nearly coincident convolution edges of opposite
@@ -240,10 +279,9 @@ def _true_pockets(rings: list[Ring], a: Shape, b: Shape) -> list[Ring]:
 
 def no_fit_polygon(a: Shape, b: Shape, scale: float) -> list[Ring]:
     """NFP(A fixed, B moving) as rings: outlines CCW, pocket holes CW. `scale` maps lengths to
-    Clipper's integer grid."""
-    n1 = _clip(_sum_cycles(a, b), [], pyclipper.CT_UNION, pyclipper.PFT_POSITIVE, scale)
+    Clipper2's working range (CLIPPER_RANGE per length scale)."""
+    nfp = _sum_region(a, b, scale)
     if b.has_holes:
         # A may also sit inside a hole of B: NFP(A, B) = N(A, fill B) ∩ −N(B, fill A).
-        n2 = _clip(_sum_cycles(b, a), [], pyclipper.CT_UNION, pyclipper.PFT_POSITIVE, scale)
-        n1 = _clip(n1, [-r for r in n2], pyclipper.CT_INTERSECTION, pyclipper.PFT_NONZERO, scale)
-    return _true_pockets(n1, a, b)
+        nfp = nfp ^ _sum_region(b, a, scale).scale((-1.0, -1.0))
+    return _true_pockets(region_rings(nfp, scale), a, b)

@@ -7,6 +7,7 @@ from hypothesis import strategies as st
 
 from hybridnest.forbidden import sample_boundary
 from hybridnest.geometry import rotate, signed_area
+from hybridnest.constants import MAX_SLABS, SLAB_VERTICES
 from hybridnest.nfp import Shape, no_fit_polygon
 
 from conftest import star
@@ -48,8 +49,9 @@ def check_nfp(a_rings, b_rings, seed, samples=40):
 
 
 @settings(max_examples=25, deadline=None)
-@given(st.integers(3, 24), st.integers(3, 24), st.integers(0, 10**6), st.floats(0, 360))
+@given(st.integers(3, 150), st.integers(3, 100), st.integers(0, 10**6), st.floats(0, 360))
 def test_boundary_touches_and_inside_overlaps(n, m, seed, angle):
+    # up to 150 vertices: the longer outline is cut into slabs (SLAB_VERTICES)
     a = star(n, seed)
     b = rotate(star(m, seed + 1, 6.0), angle)
     check_nfp([a], [b], seed)
@@ -64,6 +66,20 @@ def test_parallel_edges_and_holes(seed, angle):
     check_nfp(frame, [rotate(u * 0.6, angle)], seed)       # pockets: U fits the hole
     check_nfp([rotate(u * 0.6, angle)], frame, seed)       # the moving frame's hole swallows U
     check_nfp([u], [rotate(u, angle)], seed)
+
+
+@settings(max_examples=20, deadline=None)
+@given(st.integers(30, 400), st.integers(0, 10**6), st.floats(0, 360))
+def test_slabs_tile_the_outline(n, seed, angle):
+    shape = Shape([star(n, seed)]).rotated(angle)
+    slabs = [s.rings[0] for s in shape.slabs(SCALE)]
+    assert len(slabs) >= min(MAX_SLABS, max(1, n // SLAB_VERTICES))  # every band holds vertices
+    outline = shapely.Polygon(shape.rings[0])
+    pieces = [shapely.Polygon(s) for s in slabs]
+    # CCW, and simple up to vertices where a piece touches itself (Clipper2 keeps those as one path)
+    assert all(abs(p.buffer(0).area - signed_area(s)) < 1e-9 * outline.area for p, s in zip(pieces, slabs))
+    assert abs(sum(p.area for p in pieces) - outline.area) < 1e-9 * outline.area
+    assert shapely.unary_union(pieces).symmetric_difference(outline).area < 1e-9 * outline.area
 
 
 def test_pocket_is_a_hole_of_the_nfp():
