@@ -16,16 +16,20 @@ from .solution import Solution, load_solution, write_atomic
 
 
 def resolve_policy(inst: Instance, policy: str | Path) -> str | None:
-    """The checkpoint a `--policy` value names (None: heuristic only)."""
+    """The checkpoint a `--policy` value names (None: heuristic only): a path, "none", "auto" (the
+    shipped checkpoint for the kit's size where its record says it helps) or "shipped" (that
+    checkpoint regardless)."""
     if str(policy) == "none":
         return None
-    if str(policy) == "auto":
+    if str(policy) in ("auto", "shipped"):
         from search.policy_proposals import shipped_checkpoint
 
-        path = shipped_checkpoint(inst)
+        path = shipped_checkpoint(inst, only_if_better=str(policy) == "auto")
+        if path is None and str(policy) == "shipped":
+            raise InputError(f"--policy shipped: no checkpoint is shipped for {len(inst.copies)}-copy kits")
         return None if path is None else str(path)
     if not Path(policy).exists():
-        raise InputError(f"--policy: {policy}: no such checkpoint (a path, auto or none)")
+        raise InputError(f"--policy: {policy}: no such checkpoint (a path, auto, shipped or none)")
     return str(policy)
 
 

@@ -20,6 +20,7 @@ from pathlib import Path
 
 import numpy as np
 
+from .budget import parse_budget
 from .errors import InputError
 from .instance import load_instance
 from .solution import check_solution_file
@@ -27,18 +28,31 @@ from .solution import check_solution_file
 FIELDS = ["tier", "kit", "seed", "solver", "budget_s", "workers", "occupancy", "width", "height",
           "wall_s", "process_s", "valid", "problem", "commit", "solution"]
 REFERENCE = "sparrow-grid"
-SOLVERS = ("hybridnest", "sparrow-grid")
+# hybridnest as users run it (--policy auto), heuristic proposals only, and with the shipped
+# checkpoint for the kit's size whether or not `auto` picks it (the race of issue 5)
+POLICY_FLAGS = {"hybridnest": [], "hybridnest-heuristic": ["--policy", "none"],
+                "hybridnest-policy": ["--policy", "shipped"]}
+SOLVERS = (*POLICY_FLAGS, "sparrow-grid")
 GRACE_S = 120.0   # a run is killed after budget + this
 
 
-def solver_command(solver: str, kit: Path, budget: float, seed: int, workers: int, out: Path) -> list[str]:
-    if solver == "hybridnest":
+def split_spec(spec: str, budget: float) -> tuple[str, float]:
+    """A --solvers entry: a solver name, optionally with its own budget ("sparrow-grid@300s")."""
+    name, _, own = spec.partition("@")
+    return name, parse_budget(own) if own else budget
+
+
+def solver_command(spec: str, kit: Path, budget: float, seed: int, workers: int, out: Path) -> list[str]:
+    solver, budget = split_spec(spec, budget)
+    if solver in POLICY_FLAGS:
         return [sys.executable, "-m", "hybridnest", "solve", str(kit), "--budget", f"{budget:g}",
-                "--seed", str(seed), "--workers", str(workers), "--out", str(out), "--quiet"]
+                "--seed", str(seed), "--workers", str(workers), "--out", str(out), "--quiet",
+                *POLICY_FLAGS[solver]]
     if solver == "sparrow-grid":
         return [sys.executable, "-m", "hybridnest.sparrow_grid", str(kit), "--budget", f"{budget:g}",
                 "--cores", str(workers), "--seed", str(seed), "--out", str(out)]
-    raise InputError(f"--solvers: unknown solver {solver!r} (known: {', '.join(SOLVERS)})")
+    raise InputError(f"--solvers: unknown solver {solver!r} (known: {', '.join(SOLVERS)}, "
+                     "each optionally @BUDGET)")
 
 
 def kit_files(paths: list[str]) -> list[Path]:
@@ -73,6 +87,7 @@ def run_one(solver: str, kit: Path, budget: float, seed: int, workers: int, fold
     inst = load_instance(kit)
     out = folder / f"{inst.name}.{solver}.s{seed}.json"
     cmd = solver_command(solver, kit, budget, seed, workers, out)
+    budget = split_spec(solver, budget)[1]
     commit = git_commit()   # before the run: the code it starts with
     t0 = time.perf_counter()
     try:
@@ -112,7 +127,7 @@ def run_bench(paths: list[str], budget: float, seeds: int, solvers: list[str], w
         raise InputError(f"{out}: exists; pass --resume to continue it or choose another --out")
     rows = read_rows(out)
     done = {(r["kit"], int(r["seed"]), r["solver"]) for r in rows
-            if float(r["budget_s"]) == budget and int(r["workers"]) == workers and r["valid"] == "1"}
+            if _at_budget(r, budget) and int(r["workers"]) == workers and r["valid"] == "1"}
     folder = out.with_suffix("")
     folder.mkdir(parents=True, exist_ok=True)
     new_file = not out.exists()
@@ -148,10 +163,15 @@ class Cell:
         return max(self.occupancies.values()) if self.occupancies else float("nan")
 
 
+def _at_budget(row: dict, budget: float) -> bool:
+    """Was the row run at the budget its solver spec gets under `budget`?"""
+    return float(row["budget_s"]) == split_spec(row["solver"], budget)[1]
+
+
 def _cells(rows: list[dict], budget: float | None) -> dict[tuple[str, str, str], Cell]:
     cells: dict[tuple[str, str, str], Cell] = {}
     for r in rows:
-        if budget is not None and float(r["budget_s"]) != budget:
+        if budget is not None and not _at_budget(r, budget):
             continue
         c = cells.setdefault((r["tier"], r["kit"], r["solver"]), Cell({}))
         if r["valid"] == "1":

@@ -5,13 +5,13 @@ from __future__ import annotations
 import argparse
 import json
 import os
-import re
 import signal
 import sys
 import threading
 import time
 from pathlib import Path
 
+from .budget import parse_budget
 from .errors import InputError
 
 EXIT_INVALID, EXIT_INPUT, EXIT_SIGINT, EXIT_SIGTERM = 1, 2, 130, 143
@@ -20,22 +20,6 @@ EXIT_INVALID, EXIT_INPUT, EXIT_SIGINT, EXIT_SIGTERM = 1, 2, 130, 143
 class _Parser(argparse.ArgumentParser):
     def error(self, message: str):  # one line, exit 2, no usage dump
         raise InputError(message)
-
-
-def parse_budget(text: str) -> float:
-    """'1h', '10m', '90s', '1h30m' or plain seconds."""
-    t = text.strip().lower()
-    if re.fullmatch(r"\d+(\.\d+)?", t):
-        value = float(t)
-    else:
-        parts = re.fullmatch(r"(?:(\d+(?:\.\d+)?)h)?(?:(\d+(?:\.\d+)?)m)?(?:(\d+(?:\.\d+)?)s)?", t)
-        if not parts or not any(parts.groups()):
-            raise InputError(f"--budget: cannot read {text!r} (use e.g. 90s, 10m, 1h)")
-        h, m, s = (float(g) if g else 0.0 for g in parts.groups())
-        value = 3600 * h + 60 * m + s
-    if value <= 0:
-        raise InputError(f"--budget: must be positive, got {text!r}")
-    return value
 
 
 class Progress:
@@ -344,7 +328,7 @@ def build_parser() -> argparse.ArgumentParser:
     s.add_argument("--strip-height", type=float, default=None,
                    help="strip mode: fix the panel height, minimize the width")
     s.add_argument("--policy", default=None,
-                   help="learned proposals: a checkpoint, auto (shipped, when it helps) or none (default: the config's)")
+                   help="learned proposals: a checkpoint, auto (shipped, when it helps), shipped (regardless) or none (default: the config's)")
     s.add_argument("--quiet", action="store_true")
     s.set_defaults(run=_cmd_solve)
     v = sub.add_parser("verify", help="check a solution independently (exit 1 when invalid)")
@@ -356,7 +340,9 @@ def build_parser() -> argparse.ArgumentParser:
     bn.add_argument("paths", nargs="*", help="instance files or folders of them")
     bn.add_argument("--budget", default="60s")
     bn.add_argument("--seeds", type=int, default=3)
-    bn.add_argument("--solvers", default="hybridnest,sparrow-grid")
+    bn.add_argument("--solvers", default="hybridnest,sparrow-grid",
+                    help="comma-separated: hybridnest, hybridnest-heuristic, hybridnest-policy, sparrow-grid; "
+                         "NAME@BUDGET runs one at its own budget (e.g. sparrow-grid@300s)")
     bn.add_argument("--workers", type=int, default=2, help="workers / cores given to every solver")
     bn.add_argument("--out", default="results.csv")
     bn.add_argument("--resume", action="store_true", help="skip runs already in --out")

@@ -24,7 +24,7 @@ from pathlib import Path
 
 import numpy as np
 
-from .cli import parse_budget
+from .budget import parse_budget
 from .errors import InputError
 from .geometry import diameter, min_area_rect_angle, rotate
 from .instance import Instance, load_instance

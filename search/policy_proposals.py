@@ -27,9 +27,10 @@ from .config import SearchConfig
 CHECKPOINT_DIR = Path(__file__).resolve().parent.parent / "policy" / "checkpoints"
 
 
-def shipped_checkpoint(inst: Instance) -> Path | None:
-    """`--policy auto`: the shipped checkpoint for the kit's size (p4 up to 4 copies, else p8),
-    if it exists and its record says it beat heuristic-only search (policy/checkpoints/README)."""
+def shipped_checkpoint(inst: Instance, only_if_better: bool = True) -> Path | None:
+    """The shipped checkpoint for the kit's size (p4 up to 4 copies, else p8), if it exists;
+    with `only_if_better` (`--policy auto`) only where its record says it beat heuristic-only
+    search (policy/checkpoints/README)."""
     import json
 
     tier = "p4" if len(inst.copies) <= 4 else "p8"
@@ -37,7 +38,7 @@ def shipped_checkpoint(inst: Instance) -> Path | None:
     record = CHECKPOINT_DIR / f"{tier}.json"
     if not path.exists() or not record.exists():
         return None
-    return path if json.loads(record.read_text()).get("auto", False) else None
+    return path if not only_if_better or json.loads(record.read_text()).get("auto", False) else None
 
 
 class PolicyProposer:

@@ -57,3 +57,21 @@ def test_tables_gap_and_failures():
 def test_unknown_path_is_an_input_error(tmp_path):
     with pytest.raises(bench.InputError):
         bench.kit_files([str(tmp_path / "missing")])
+
+
+def test_solver_with_its_own_budget():
+    assert bench.split_spec("sparrow-grid@300s", 60.0) == ("sparrow-grid", 300.0)
+    assert bench.split_spec("hybridnest-policy", 60.0) == ("hybridnest-policy", 60.0)
+    cmd = bench.solver_command("sparrow-grid@5m", EXAMPLES / "pcb4.json", 60.0, 0, 2, EXAMPLES / "x.json")
+    assert cmd[cmd.index("--budget") + 1] == "300"
+    cmd = bench.solver_command("hybridnest-policy", EXAMPLES / "pcb4.json", 60.0, 0, 2, EXAMPLES / "x.json")
+    assert cmd[-2:] == ["--policy", "shipped"]
+    with pytest.raises(bench.InputError):
+        bench.solver_command("nope@60s", EXAMPLES / "pcb4.json", 60.0, 0, 2, EXAMPLES / "x.json")
+    # a 300 s column sits in the 60 s tables, against the 60 s reference
+    rows = [{"tier": "p4", "kit": "a", "seed": "0", "solver": s, "budget_s": b, "valid": "1", "occupancy": o}
+            for s, b, o in (("hybridnest", "60.0", "0.80"), ("sparrow-grid@300s", "300.0", "0.81"),
+                            ("sparrow-grid", "60.0", "0.78"), ("sparrow-grid", "300.0", "0.99"))]
+    md = bench.tables(rows, 60.0)
+    assert "| p4 | sparrow-grid@300s | 1 | +3.00 | +3.00 | 1/0 | 0 |" in md
+    assert "| p4 | hybridnest | 1 | +2.00 | +2.00 | 1/0 | 0 |" in md

@@ -8,6 +8,7 @@ import torch
 
 from conftest import EXAMPLES
 from hybridnest import load_instance, solve
+from hybridnest.api import resolve_policy
 from hybridnest.construct import construct
 from hybridnest.nfp_cache import NFPCache
 from policy.actor_critic import ActorCritic, save_policy
@@ -69,6 +70,11 @@ def test_auto_uses_a_shipped_checkpoint_only_when_it_helps():
     if path is not None:
         assert path.exists()
     assert solve(inst, moves=5, workers=1, policy="none").stats["policy"] is None
+    # "shipped" takes the tier's checkpoint whether or not auto would
+    shipped = shipped_checkpoint(inst, only_if_better=False)
+    if shipped is not None:
+        assert resolve_policy(inst, "shipped") == str(shipped)
+        assert path is None or path == shipped
 
 
 def test_shipped_checkpoints_load_and_act():
