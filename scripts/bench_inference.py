@@ -3,9 +3,12 @@
 (a) forward latency and throughput of the policy (stage 1: PoT + heads; stage 2: ∂F tokens) for
     batch sizes 1..256 on 8-item layouts, on CPU and on CUDA when present;
 (b) in a real policy-guided `solve` of an 8-item kit, the share of the solve's worker time spent
-    in the model vs the rest (geometry, bookkeeping).
+    in the model vs the rest (geometry, bookkeeping);
+(c) the same solve with WORKERS workers, each running its own forward passes vs one inference
+    process batching them all (search/inference_server.py), side by side: moves/s of each.
 
     python scripts/bench_inference.py [--checkpoint CKPT] [--batches 1,4,16,64,256] [--solve-s 20]
+                                      [--workers 2]
 
 Without --checkpoint an untrained model of the same size is timed (speed does not depend on the
 weights). Ends with one JSON object on its last line.
@@ -78,6 +81,7 @@ def main() -> None:
     ap.add_argument("--batches", default="1,4,16,64,256")
     ap.add_argument("--solve-s", type=float, default=20.0)
     ap.add_argument("--threads", type=int, default=None)
+    ap.add_argument("--workers", type=int, default=2, help="(c): workers sharing one inference process")
     args = ap.parse_args()
     if args.threads:
         torch.set_num_threads(args.threads)
@@ -109,6 +113,14 @@ def main() -> None:
             result[f"solve_moves_per_s_{stage2}"] = round(sol.stats["moves"] / sol.stats["wall_s"], 1)
             print(f"policy-guided solve (stage 2 {stage2}, every move from the policy, 16 episodes): "
                   f"{share:.0%} of the time in the model, {result[f'solve_moves_per_s_{stage2}']} moves/s")
+        for server in ("off", "on"):
+            sol = solve(inst, budget=args.solve_s, workers=args.workers, seed=0, policy=ckpt,
+                        config={"policy_mix": 1.0, "policy_episodes": 16, "policy_server": server})
+            result[f"solve_moves_per_s_server_{server}"] = round(sol.stats["moves"] / sol.stats["wall_s"], 1)
+            print(f"{args.workers} workers, inference server {server}: "
+                  f"{result[f'solve_moves_per_s_server_{server}']} moves/s in all")
+        result["server_speedup"] = round(result["solve_moves_per_s_server_on"]
+                                         / result["solve_moves_per_s_server_off"], 3)
     print(json.dumps(result))
 
 

@@ -29,6 +29,7 @@ class SearchConfig:
     policy_temperature: float = 1.0
     policy_stage2: str = "exact"    # "exact": least-cost point of ∂F; "policy": the stage-2 head
     policy_accept: str = "improve"  # "improve": keep a policy move only if not worse; "always": the MDP
+    policy_server: str = "auto"     # one inference process batching all workers: "on", "off", "auto" (with a GPU)
 
     @classmethod
     def from_dict(cls, d: dict) -> "SearchConfig":
@@ -41,6 +42,8 @@ class SearchConfig:
             raise ValueError(f"policy_stage2 must be 'exact' or 'policy', got {cfg.policy_stage2!r}")
         if cfg.policy_accept not in ("improve", "always"):
             raise ValueError(f"policy_accept must be 'improve' or 'always', got {cfg.policy_accept!r}")
+        if cfg.policy_server not in ("auto", "on", "off"):
+            raise ValueError(f"policy_server must be 'auto', 'on' or 'off', got {cfg.policy_server!r}")
         if not 0 <= cfg.policy_mix <= 1 or cfg.policy_temperature <= 0 or cfg.policy_episodes < 1:
             raise ValueError("policy_mix must be in [0, 1], policy_temperature > 0, policy_episodes >= 1")
         return cfg

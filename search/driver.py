@@ -44,9 +44,11 @@ class WorkerResult:
 @dataclass
 class Hooks:
     """How a worker talks to the world: `should_stop()` polled every move; `on_tick(result)`
-    called about every `SearchConfig.share_every_s`, returning elites from other workers."""
+    called about every `SearchConfig.share_every_s`, returning elites from other workers;
+    `inference`: the policy server's endpoint, when one serves this worker."""
     should_stop: Callable[[], bool] = lambda: False
     on_tick: Callable[[WorkerResult], list] = lambda r: []
+    inference: object | None = None
 
 
 @dataclass
@@ -72,7 +74,7 @@ def run_worker(inst: Instance, seed: int, worker: int, budget_s: float | None, m
     if cfg.policy and len(inst.copies) >= 2:   # a lone copy has no ∂F to choose on
         from .policy_proposals import PolicyProposer
 
-        proposer = PolicyProposer(inst, cfg.policy, cfg, seed * 1000 + worker)
+        proposer = PolicyProposer(inst, cfg.policy, cfg, seed * 1000 + worker, hooks.inference)
     total = inst.total_area
     res = WorkerResult(0.0, None)  # type: ignore[arg-type]
     if warm is not None:

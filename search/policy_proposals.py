@@ -42,7 +42,7 @@ def shipped_checkpoint(inst: Instance, only_if_better: bool = True) -> Path | No
 
 
 class PolicyProposer:
-    def __init__(self, inst: Instance, checkpoint: str | Path, cfg: SearchConfig, seed: int):
+    def __init__(self, inst: Instance, checkpoint: str | Path, cfg: SearchConfig, seed: int, server=None):
         import torch
 
         from policy.actor_critic import load_policy
@@ -56,7 +56,8 @@ class PolicyProposer:
         self.inst, self.cfg = inst, cfg
         self.view = LayoutView(inst)
         self.gen = torch.Generator().manual_seed(int(np.random.default_rng([seed, 17]).integers(2**62)))
-        self.model_s = 0.0   # time in forward passes (the rest of a policy move is geometry)
+        self.server = server  # an inference_server.Endpoint: stage 1 runs there, batched with other workers
+        self.model_s = 0.0   # time in forward passes, or waiting for them (the rest is geometry)
 
     def _sample(self, logits):
         probs = self.torch.softmax(logits.float() / self.cfg.policy_temperature, dim=-1)
@@ -64,14 +65,18 @@ class PolicyProposer:
 
     def stage1_logits(self, layouts: list[Layout], progress: list[float], best: list[float]):
         """h and stage-1 logits for a batch of layouts (one forward pass)."""
-        from policy.actor_critic import observation_batch
+        from policy.actor_critic import Stage1, observation_batch
 
         obs = [self.view.observe(lay, p, b) for lay, p, b in zip(layouts, progress, best)]
         ob = observation_batch(obs)
         t0 = time.perf_counter()
-        with self.torch.no_grad():
-            h = self.model.represent_polygons(ob["contours"], ob["mask"], ob["scalars"])
-            out = h, ob["mask"], self.model.stage1(h, ob["mask"])
+        if self.server is not None:
+            h, items, rotations = self.server.stage1(ob["contours"], ob["mask"], ob["scalars"])
+            out = h, ob["mask"], Stage1(items, rotations)
+        else:
+            with self.torch.no_grad():
+                h = self.model.represent_polygons(ob["contours"], ob["mask"], ob["scalars"])
+                out = h, ob["mask"], self.model.stage1(h, ob["mask"])
         self.model_s += time.perf_counter() - t0
         return out
 

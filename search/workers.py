@@ -73,7 +73,7 @@ def _read_pickle(path: Path):
 
 
 def worker_main(inst: Instance, seed: int, worker: int, budget_s: float | None, moves: int | None,
-                cfg: SearchConfig, warm: Layout | None, shared: Shared, stats: dict,
+                cfg: SearchConfig, warm: Layout | None, shared: Shared, stats: dict, inference=None,
                 stop: threading.Event | None = None) -> WorkerResult:
     """One worker. In a child process (no `stop` given) SIGINT ends it gracefully; in the
     calling process the caller owns the signals and sets `stop`."""
@@ -107,7 +107,7 @@ def worker_main(inst: Instance, seed: int, worker: int, budget_s: float | None, 
                 incoming += d["elites"] if d else []
         return incoming
 
-    return run_worker(inst, seed, worker, budget_s, moves, cfg, warm, Hooks(should_stop, on_tick))
+    return run_worker(inst, seed, worker, budget_s, moves, cfg, warm, Hooks(should_stop, on_tick, inference))
 
 
 def progress_of(shared: Shared) -> tuple[float, int]:
@@ -125,9 +125,30 @@ def run_parallel(inst: Instance, seed: int, workers: int, budget_s: float | None
                  on_progress: Callable[[float, int], None] | None = None,
                  stop: threading.Event | None = None) -> list[WorkerResult]:
     """All workers to completion; the calling thread reports progress meanwhile and turns
-    `stop` into the stop file the workers poll."""
-    stop = stop or threading.Event()
-    args = [(inst, seed, w, budget_s, moves, cfg, warm, shared, stats) for w in range(workers)]
+    `stop` into the stop file the workers poll. With `SearchConfig.policy_server` one inference
+    process serves every worker's policy passes."""
+    if not _wants_server(cfg):
+        return _run_workers([(inst, seed, w, budget_s, moves, cfg, warm, shared, stats, None)
+                             for w in range(workers)], on_progress, stop or threading.Event(), shared)
+    from .inference_server import InferenceServer
+
+    with InferenceServer(cfg.policy, workers) as server:
+        return _run_workers([(inst, seed, w, budget_s, moves, cfg, warm, shared, stats, server.endpoint(w))
+                             for w in range(workers)], on_progress, stop or threading.Event(), shared)
+
+
+def _wants_server(cfg: SearchConfig) -> bool:
+    if not cfg.policy or cfg.policy_server == "off":
+        return False
+    if cfg.policy_server == "on":
+        return True
+    import torch
+
+    return torch.cuda.is_available()
+
+
+def _run_workers(args: list[tuple], on_progress, stop: threading.Event, shared: Shared) -> list[WorkerResult]:
+    workers = len(args)
     if workers == 1:
         done = threading.Event()
         ticker = threading.Thread(target=_watch, args=(shared, stop, on_progress, done.is_set), daemon=True)

@@ -46,6 +46,17 @@ def test_batched_inference_matches_one_by_one(checkpoint):
     assert [(c, r) for c, r, _ in a] == [(c, r) for c, r, _ in b]
 
 
+def test_inference_server_serves_the_same_actions(checkpoint):
+    inst = load_instance(EXAMPLES / "holes.json")
+    cfg = {"policy_stage2": "policy", "policy_episodes": 4, "policy_mix": 1.0}
+    local = solve(inst, moves=24, workers=1, seed=1, config={**cfg, "policy_server": "off"}, policy=str(checkpoint))
+    served = solve(inst, moves=24, workers=1, seed=1, config={**cfg, "policy_server": "on"}, policy=str(checkpoint))
+    assert served.problems() == [] and served.placements == local.placements
+    # two workers share one server and both finish
+    both = solve(inst, moves=12, workers=2, seed=1, config={**cfg, "policy_server": "on"}, policy=str(checkpoint))
+    assert both.problems() == [] and both.stats["moves"] == 24
+
+
 @pytest.mark.parametrize("stage2, accept", [("exact", "improve"), ("policy", "always")])
 def test_policy_guided_solve_is_valid_and_deterministic(checkpoint, stage2, accept):
     inst = load_instance(EXAMPLES / "holes.json")

@@ -1,0 +1,93 @@
+"""One process that owns the policy and serves the stage-1 passes of every search worker.
+
+Each worker advances its episodes in lock-step and needs one forward pass per step (issue 5).
+Served locally, that is one small batch per worker; served here, the requests that arrive
+within GATHER_S of each other become one batch on the best device (a GPU when there is one),
+and the workers keep their cores for geometry. Whether it pays on CPU is measured by
+`scripts/bench_inference.py --server` (SearchConfig.policy_server: "auto" turns it on only
+where a GPU exists). Stage 2, when the policy places too, stays in the worker: its NFP tokens
+are built there.
+"""
+
+from __future__ import annotations
+
+import multiprocessing as mp
+import queue
+import time
+from dataclasses import dataclass
+
+GATHER_S = 0.004   # how long a batch waits for the other workers' requests
+
+
+@dataclass
+class Endpoint:
+    """A worker's line to the server (picklable: it travels to the worker process)."""
+    requests: object
+    reply: object
+    worker: int
+
+    def stage1(self, contours, mask, scalars):
+        """(h, item logits, rotation logits) for one worker's batch, computed in the server."""
+        self.requests.put((self.worker, contours.numpy(), mask.numpy(), scalars.numpy()))
+        return self.reply.get()
+
+
+def serve(checkpoint: str, device: str, threads: int, workers: int, requests, replies) -> None:
+    import numpy as np
+    import torch
+
+    from policy.actor_critic import load_policy
+
+    torch.set_num_threads(threads)
+    model = load_policy(checkpoint, map_location=device)[0].to(device).eval()
+    while True:
+        first = requests.get()
+        if first is None:
+            return
+        batch = [first]
+        deadline = time.monotonic() + GATHER_S
+        while len(batch) < workers:   # lock-step: at most one request per worker is pending
+            try:
+                batch.append(requests.get(timeout=max(0.0, deadline - time.monotonic())))
+            except queue.Empty:
+                break
+        sizes = [len(b[1]) for b in batch]
+        contours, mask, scalars = (torch.from_numpy(np.concatenate([b[k] for b in batch])).to(device)
+                                   for k in (1, 2, 3))
+        with torch.no_grad():
+            h = model.represent_polygons(contours, mask, scalars)
+            s1 = model.stage1(h, mask)
+        parts = [t.float().cpu().split(sizes) for t in (h, s1.item_logits, s1.rotation_logits)]
+        for k, b in enumerate(batch):
+            replies[b[0]].put(tuple(p[k] for p in parts))
+
+
+class InferenceServer:
+    """Start with `with InferenceServer(checkpoint, workers) as server:`; hand
+    `server.endpoint(w)` to worker w."""
+
+    def __init__(self, checkpoint: str, workers: int, device: str | None = None):
+        import torch
+
+        self.device = device or ("cuda" if torch.cuda.is_available() else "cpu")
+        ctx = mp.get_context("spawn")
+        self._manager = ctx.Manager()   # its queue proxies pickle, so loky workers can hold them
+        self._requests = self._manager.Queue()
+        self._replies = [self._manager.Queue() for _ in range(workers)]
+        threads = 1 if self.device != "cpu" else workers
+        self._process = ctx.Process(target=serve, daemon=True,
+                                    args=(checkpoint, self.device, threads, workers, self._requests, self._replies))
+
+    def endpoint(self, worker: int) -> Endpoint:
+        return Endpoint(self._requests, self._replies[worker], worker)
+
+    def __enter__(self) -> "InferenceServer":
+        self._process.start()
+        return self
+
+    def __exit__(self, *exc) -> None:
+        self._requests.put(None)
+        self._process.join(timeout=10)
+        if self._process.is_alive():
+            self._process.kill()
+        self._manager.shutdown()
