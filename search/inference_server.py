@@ -17,6 +17,7 @@ import time
 from dataclasses import dataclass
 
 GATHER_S = 0.004   # how long a batch waits for the other workers' requests
+REPLY_TIMEOUT_S = 120.0  # a worker gives up on a server that stopped answering
 
 
 @dataclass
@@ -29,7 +30,10 @@ class Endpoint:
     def stage1(self, contours, mask, scalars):
         """(h, item logits, rotation logits) for one worker's batch, computed in the server."""
         self.requests.put((self.worker, contours.numpy(), mask.numpy(), scalars.numpy()))
-        return self.reply.get()
+        try:
+            return self.reply.get(timeout=REPLY_TIMEOUT_S)
+        except queue.Empty:
+            raise RuntimeError(f"the policy inference server did not answer in {REPLY_TIMEOUT_S:.0f}s") from None
 
 
 def serve(checkpoint: str, device: str, threads: int, workers: int, requests, replies) -> None:
