@@ -172,8 +172,7 @@ class NestingEnv:
         self._pending = None
         point = pts[min(int(choice), len(pts) - 1)]
         if placement_problem(self.inst, self.layout, c, rot, point, None) is None:
-            self.layout = self.layout.copy()
-            self.layout.rotation[c], self.layout.translation[c] = rot, point
+            self.layout = self.layout.moved(c, rot, point)
             self.occupancy = occupancy(self.inst, self.layout)
         reward = max(0.0, self.occupancy - self.best)
         self.best = max(self.best, self.occupancy)

@@ -19,6 +19,12 @@ class Layout:
     def copy(self) -> "Layout":
         return Layout(self.rotation.copy(), self.translation.copy())
 
+    def moved(self, c: int, rotation: float, translation: np.ndarray) -> "Layout":
+        """A copy of the layout with copy c at the given pose."""
+        out = self.copy()
+        out.rotation[c], out.translation[c] = rotation, translation
+        return out
+
     def key(self) -> bytes:
         return np.round(np.concatenate([self.rotation, self.translation.ravel()]), 9).tobytes()
 

@@ -25,7 +25,7 @@ from hybridnest.verify import layout_problems
 
 from .config import SearchConfig
 from .elite_buffer import EliteBuffer
-from .proposals import RotationProposal, relocate, ruin_and_recreate
+from .proposals import RotationProposal, not_worse, relocate, ruin_and_recreate
 
 
 @dataclass
@@ -102,11 +102,9 @@ def run_worker(inst: Instance, seed: int, worker: int, budget_s: float | None, m
         c, rot, p = proposal
         if p is None or not np.isfinite(p.cost):
             return None
-        if cfg.policy_accept == "improve" and p.cost > ep.cost * (1 + 1e-12):
+        if cfg.policy_accept == "improve" and not not_worse(p.cost, ep.cost):
             return None
-        out = ep.layout.copy()
-        out.rotation[c], out.translation[c] = rot, p.translation
-        return out, p.cost
+        return ep.layout.moved(c, rot, p.translation), p.cost
 
     # the episodes advance in lock-step so the policy serves them with one forward pass
     episodes: list[Episode | None] = [None] * (cfg.policy_episodes if proposer else 1)

@@ -106,7 +106,5 @@ class PolicyProposer:
             if placement_problem(self.inst, lay, c, rot, point, None) is not None:
                 out.append((c, rot, None))
                 continue
-            trial = lay.copy()
-            trial.rotation[c], trial.translation[c] = rot, point
-            out.append((c, rot, Placement(point.copy(), layout_cost(self.inst, trial), 0.0)))
+            out.append((c, rot, Placement(point.copy(), layout_cost(self.inst, lay.moved(c, rot, point)), 0.0)))
         return out

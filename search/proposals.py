@@ -88,17 +88,20 @@ def pick_copy(inst: Instance, layout: Layout, cfg: SearchConfig, rng: np.random.
     return int(rng.integers(n))
 
 
+def not_worse(new_cost: float, cost: float) -> bool:
+    """The acceptance of every improving move: equal costs count (plateaus are walked)."""
+    return new_cost <= cost * (1 + 1e-12)
+
+
 def relocate(inst: Instance, cache: NFPCache, rotations: RotationProposal, layout: Layout,
              cost: float, cfg: SearchConfig, rng: np.random.Generator) -> tuple[Layout, float] | None:
     """One move; returns the new layout and its panel cost when it is not worse, else None."""
     c = pick_copy(inst, layout, cfg, rng)
     rot = rotations.draw(inst.copies[c], float(layout.rotation[c]), rng)
     p = best_placement(inst, cache, layout, c, rot, rng)
-    if p is None or p.cost > cost * (1 + 1e-12):
+    if p is None or not not_worse(p.cost, cost):
         return None
-    out = layout.copy()
-    out.rotation[c], out.translation[c] = rot, p.translation
-    return out, p.cost
+    return layout.moved(c, rot, p.translation), p.cost
 
 
 def ruin_and_recreate(inst: Instance, cache: NFPCache, rotations: RotationProposal, layout: Layout,
@@ -117,6 +120,6 @@ def ruin_and_recreate(inst: Instance, cache: NFPCache, rotations: RotationPropos
     present = np.ones(n, bool)
     present[lifted] = False
     new_cost = insert_copies(inst, cache, rotations.draw, out, rng.permutation(lifted), present, rng, 1, True)
-    if new_cost is None or new_cost > cost * (1 + 1e-12):
+    if new_cost is None or not not_worse(new_cost, cost):
         return None
     return out, new_cost
