@@ -21,6 +21,14 @@ SLAB_VERTICES = 30
 MAX_SLABS = 8
 SLAB_DEGREES = 21.27
 
+# Outlines denser than DENSE_OUTLINE vertices in all (finely flattened CAD arcs, full-resolution
+# coastlines) get collision shapes simplified by Douglas-Peucker at DENSE_TOLERANCE x their
+# diameter and grown by that much more, so they still contain the true outline grown by half the
+# spacing; layouts are verified on the true outlines. (Outlines of the benchmark, <= 200
+# vertices, are untouched: there simplification did not pay, see benchmarks/README.md.)
+DENSE_OUTLINE = 200
+DENSE_TOLERANCE = 2e-4
+
 # Every collision shape is its outline offset outward by this (relative) margin, so placements
 # that touch on a no-fit-polygon boundary still leave the true outlines strictly apart, far
 # above Clipper2's rounding (see CLIPPER_RANGE). The verifier can then be strict.

@@ -2,8 +2,9 @@
 
 NFP(R_a A, R_b B) = R_a · NFP(A, R_{b−a} B), so a pair needs one NFP per relative angle (at most
 `rotation_bins` of them), and NFP(B, R_{−d} A) = −R_{−d} NFP(A, R_d B) halves that again
-(DESIGN §4). Collision shapes are the outlines grown by half the spacing plus the collision
-margin, so touching collision shapes keep the true outlines `spacing` apart.
+(DESIGN §4). Collision shapes are the outlines (dense ones conservatively simplified first,
+DENSE_OUTLINE) grown by half the spacing plus the collision margin, so touching collision shapes
+keep the true outlines `spacing` apart.
 """
 
 from __future__ import annotations
@@ -11,9 +12,10 @@ from __future__ import annotations
 import time
 
 import numpy as np
+import shapely
 
-from .constants import CLIPPER_RANGE, COLLISION_MARGIN
-from .geometry import Ring, offset_polygon, rotate, signed_area
+from .constants import CLIPPER_RANGE, COLLISION_MARGIN, DENSE_OUTLINE, DENSE_TOLERANCE
+from .geometry import Ring, diameter, offset_polygon, oriented, rotate, signed_area
 from .instance import Instance
 from .nfp import Shape, no_fit_polygon
 
@@ -21,7 +23,14 @@ from .nfp import Shape, no_fit_polygon
 def collision_rings(inst: Instance, k: int, scale: float) -> list[Ring]:
     it = inst.items[k]
     grow = inst.spacing / 2 + COLLISION_MARGIN * inst.length_scale
-    rings = offset_polygon(it.outline, list(it.holes), grow, scale)
+    outline, holes = it.outline, list(it.holes)
+    if len(outline) + sum(len(h) for h in holes) > DENSE_OUTLINE:
+        tolerance = DENSE_TOLERANCE * diameter(outline)
+        simple = shapely.Polygon(outline, holes).simplify(tolerance, preserve_topology=True)
+        outline = oriented(np.asarray(simple.exterior.coords)[:-1], ccw=True)
+        holes = [oriented(np.asarray(h.coords)[:-1], ccw=False) for h in simple.interiors]
+        grow += tolerance   # every true point lies within `tolerance` of the simplified rings
+    rings = offset_polygon(outline, holes, grow, scale)
     outer = max(rings, key=signed_area)
     return [outer] + [r for r in rings if signed_area(r) < 0]
 

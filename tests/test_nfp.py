@@ -100,3 +100,22 @@ def test_big_piece_covering_a_hole_overlaps():
     big = np.array([[0, 0], [10, 0], [10, 10], [0, 10]], float)
     F = region(no_fit_polygon(Shape(frame), Shape([big]), SCALE))
     assert F.contains(shapely.Point(5, 5))   # big at (5,5)..(15,15) covers the hole
+
+
+@settings(max_examples=15, deadline=None)
+@given(st.integers(201, 900), st.integers(0, 10**6), st.sampled_from([0.0, 2.0]))
+def test_dense_outlines_get_simpler_collision_shapes_that_still_contain_them(n, seed, spacing):
+    from hybridnest.constants import CLIPPER_RANGE
+    from hybridnest.instance import instance_from_dict
+    from hybridnest.nfp_cache import collision_rings
+
+    t = np.linspace(0, 2 * np.pi, n, endpoint=False)
+    wobble = 1 + 0.05 * np.sin(5 * t + seed % 7)   # a dense, smooth, slightly non-convex board
+    outline = np.column_stack([30 * wobble * np.cos(t), 20 * wobble * np.sin(t)])
+    hole = np.column_stack([5 * np.cos(-t), 5 * np.sin(-t)])
+    inst = instance_from_dict({"name": "dense", "spacing": spacing, "items": [
+        {"id": "a", "outline": outline.tolist(), "holes": [hole.tolist()]}]})
+    rings = collision_rings(inst, 0, CLIPPER_RANGE / inst.length_scale)
+    assert sum(len(r) for r in rings) < 0.6 * (2 * n)
+    grown = shapely.Polygon(outline, [hole]).buffer(spacing / 2, quad_segs=32)
+    assert shapely.Polygon(rings[0], rings[1:]).buffer(1e-9).contains(grown)
