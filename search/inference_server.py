@@ -13,8 +13,10 @@ from __future__ import annotations
 
 import multiprocessing as mp
 import queue
+import signal
 import time
 from dataclasses import dataclass
+from multiprocessing.managers import SyncManager
 
 GATHER_S = 0.004   # how long a batch waits for the other workers' requests
 REPLY_TIMEOUT_S = 120.0  # a worker gives up on a server that stopped answering
@@ -36,12 +38,19 @@ class Endpoint:
             raise RuntimeError(f"the policy inference server did not answer in {REPLY_TIMEOUT_S:.0f}s") from None
 
 
+def _ignore_sigint() -> None:
+    # Ctrl-C reaches the whole process group: the solve's workers finish their move and stop,
+    # and need the server and its queues until then; the parent ends both afterwards.
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+
+
 def serve(checkpoint: str, device: str, threads: int, workers: int, requests, replies) -> None:
     import numpy as np
     import torch
 
     from policy.actor_critic import load_policy
 
+    _ignore_sigint()
     torch.set_num_threads(threads)
     model = load_policy(checkpoint, map_location=device)[0].to(device).eval()
     while True:
@@ -75,7 +84,8 @@ class InferenceServer:
 
         self.device = device or ("cuda" if torch.cuda.is_available() else "cpu")
         ctx = mp.get_context("spawn")
-        self._manager = ctx.Manager()   # its queue proxies pickle, so loky workers can hold them
+        self._manager = SyncManager(ctx=ctx)   # its queue proxies pickle, so loky workers can hold them
+        self._manager.start(_ignore_sigint)
         self._requests = self._manager.Queue()
         self._replies = [self._manager.Queue() for _ in range(workers)]
         threads = 1 if self.device != "cpu" else workers

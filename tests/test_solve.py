@@ -1,6 +1,7 @@
 """End-to-end solving: validity, determinism, warm start, anytime file, signals, verify."""
 
 import json
+import os
 import signal
 import subprocess
 import sys
@@ -99,6 +100,27 @@ def test_signal_writes_valid_solution(small_kit, tmp_path, sig, code):
     inst = load_instance(small_kit)
     sol = load_solution(inst, out)
     assert sol.problems() == []
+    assert run_cli("verify", small_kit, out).returncode == 0
+
+
+def test_ctrl_c_to_the_process_group_with_an_inference_server(small_kit, tmp_path):
+    """Ctrl-C reaches every process of the group: workers, the policy server and its queues."""
+    out, cfg = tmp_path / "anytime.json", tmp_path / "cfg.json"
+    cfg.write_text(json.dumps({"policy_server": "on", "policy_episodes": 4}))
+    p = subprocess.Popen([sys.executable, "-m", "hybridnest", "solve", str(small_kit), "--budget", "5m",
+                          "--workers", "2", "--out", str(out), "--quiet", "--policy", "shipped",
+                          "--config", str(cfg)],
+                         stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, start_new_session=True)
+    deadline = time.time() + 90
+    while not out.exists() and time.time() < deadline and p.poll() is None:
+        time.sleep(0.2)
+    assert out.exists(), p.communicate()[1] if p.poll() is not None else "no anytime file within 90 s"
+    time.sleep(1.0)
+    sent = time.time()
+    os.killpg(p.pid, signal.SIGINT)
+    _, err = p.communicate(timeout=30)
+    assert time.time() - sent < 5
+    assert p.returncode == 130, err
     assert run_cli("verify", small_kit, out).returncode == 0
 
 
