@@ -14,6 +14,7 @@ class SearchConfig:
     boundary_pick: float = 0.6      # share of moves that pick a copy on the bounding box's edge
     ruin_rate: float = 0.2          # share of moves that lift and reinsert 2..ruin_max copies
     ruin_max: int = 3
+    side_ruin: float = 0.0          # share of ruins that lift every copy touching one side of the box
     keep_rotation: float = 0.35     # rotation proposals: keep, nudge by a few bins, take one of
     nudge_rotation: float = 0.2     # the item's own axes (min-area rectangle), reuse an angle
     aligned_rotation: float = 0.15  # whose NFPs are cached, or draw a fresh one (the rest)

@@ -106,16 +106,26 @@ def relocate(inst: Instance, cache: NFPCache, rotations: RotationProposal, layou
 
 def ruin_and_recreate(inst: Instance, cache: NFPCache, rotations: RotationProposal, layout: Layout,
                       cost: float, cfg: SearchConfig, rng: np.random.Generator) -> tuple[Layout, float] | None:
-    """Lift a copy (biased to the box's edge) and its nearest neighbours, reinsert them in random
-    order with fresh rotation proposals; the new layout and panel cost when not worse, else None."""
+    """Lift some copies and reinsert them in random order with fresh rotation proposals; the new
+    layout and panel cost when not worse, else None. Which copies: with probability
+    `side_ruin` all those touching one side of the bounding box (clearing a side is how a box
+    with many copies shrinks: moving one of them alone never does), otherwise a copy (biased to
+    the box's edge) and its nearest neighbours."""
     n = len(inst.copies)
     if n < 3:
         return None
-    first = pick_copy(inst, layout, cfg, rng)
     b = copy_boxes(inst, layout)
-    centre = (b[:, :2] + b[:, 2:]) / 2
-    near = np.argsort(np.hypot(*(centre - centre[first]).T))
-    lifted = near[:int(rng.integers(2, min(cfg.ruin_max, n - 1) + 1))]
+    lifted = None
+    if rng.random() < cfg.side_ruin:
+        side = int(rng.integers(4))
+        edge = b[:, side].min() if side < 2 else b[:, side].max()
+        lifted = np.flatnonzero(np.abs(b[:, side] - edge) <= 1e-9 * inst.length_scale)
+        lifted = lifted if len(lifted) < n else None
+    if lifted is None:
+        first = pick_copy(inst, layout, cfg, rng)
+        centre = (b[:, :2] + b[:, 2:]) / 2
+        near = np.argsort(np.hypot(*(centre - centre[first]).T))
+        lifted = near[:int(rng.integers(2, min(cfg.ruin_max, n - 1) + 1))]
     out = layout.copy()
     present = np.ones(n, bool)
     present[lifted] = False

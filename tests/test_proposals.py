@@ -1,6 +1,7 @@
 """Search proposals: rotation priors and ruin-and-recreate keep layouts valid and never worse."""
 
 import numpy as np
+import pytest
 
 from hybridnest import load_instance
 from hybridnest.geometry import rotate
@@ -21,9 +22,10 @@ def test_aligned_rotations_follow_the_item_axes():
     assert sorted(round(a % 90.0, 6) for a in aligned) == [60.0] * 4  # -30 + k*90, on the grid
 
 
-def test_ruin_and_recreate_is_valid_and_never_worse():
+@pytest.mark.parametrize("side_ruin", [0.0, 1.0])   # neighbourhoods / whole sides of the box
+def test_ruin_and_recreate_is_valid_and_never_worse(side_ruin):
     inst = load_instance(EXAMPLES / "pcb8.json")
-    cfg = SearchConfig()
+    cfg = SearchConfig(side_ruin=side_ruin)
     rng = np.random.default_rng(0)
     cache = NFPCache(inst)
     rotations = RotationProposal(inst, cfg)
