@@ -27,6 +27,7 @@ from .config import SearchConfig
 from .driver import Hooks, WorkerResult, run_worker
 
 STOP_POLL_S = 0.2
+FINISH_RESERVE_S = 0.5   # of the budget, kept for the parent: collect, turn the layout, verify, write
 
 
 @dataclass
@@ -72,11 +73,14 @@ def _read_pickle(path: Path):
         return None
 
 
-def worker_main(inst: Instance, seed: int, worker: int, budget_s: float | None, moves: int | None,
+def worker_main(inst: Instance, seed: int, worker: int, ends_at: float | None, moves: int | None,
                 cfg: SearchConfig, warm: Layout | None, shared: Shared, stats: dict, inference=None,
                 stop: threading.Event | None = None) -> WorkerResult:
-    """One worker. In a child process (no `stop` given) SIGINT ends it gracefully; in the
-    calling process the caller owns the signals and sets `stop`."""
+    """One worker, searching until the wall-clock time `ends_at` (time.time(); None: `moves`
+    decides), so the time it took to start counts against the budget. In a child process (no
+    `stop` given) SIGINT ends it gracefully; in the calling process the caller owns the signals
+    and sets `stop`."""
+    budget_s = None if ends_at is None else max(0.0, ends_at - time.time())
     if stop is None:
         stop = threading.Event()
         signal.signal(signal.SIGINT, lambda *_: stop.set())
@@ -126,14 +130,16 @@ def run_parallel(inst: Instance, seed: int, workers: int, budget_s: float | None
                  stop: threading.Event | None = None) -> list[WorkerResult]:
     """All workers to completion; the calling thread reports progress meanwhile and turns
     `stop` into the stop file the workers poll. With `SearchConfig.policy_server` one inference
-    process serves every worker's policy passes."""
+    process serves every worker's policy passes. The workers stop FINISH_RESERVE_S before the
+    budget ends, however long they took to start."""
+    ends_at = None if budget_s is None else time.time() + max(0.0, budget_s - FINISH_RESERVE_S)
     if not _wants_server(cfg):
-        return _run_workers([(inst, seed, w, budget_s, moves, cfg, warm, shared, stats, None)
+        return _run_workers([(inst, seed, w, ends_at, moves, cfg, warm, shared, stats, None)
                              for w in range(workers)], on_progress, stop or threading.Event(), shared)
     from .inference_server import InferenceServer
 
     with InferenceServer(cfg.policy, workers) as server:
-        return _run_workers([(inst, seed, w, budget_s, moves, cfg, warm, shared, stats, server.endpoint(w))
+        return _run_workers([(inst, seed, w, ends_at, moves, cfg, warm, shared, stats, server.endpoint(w))
                              for w in range(workers)], on_progress, stop or threading.Event(), shared)
 
 

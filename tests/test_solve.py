@@ -82,6 +82,14 @@ def test_spacing_is_kept():
     assert min(gaps) >= inst.spacing - 1e-9
 
 
+def test_the_budget_includes_starting_the_workers(small_kit, tmp_path):
+    """`--budget 4s` counts from solve()'s start: starting the worker processes is inside it
+    (it takes a second or more, so a budget that started in each worker would overrun)."""
+    p = run_cli("solve", small_kit, "--budget", "4s", "--workers", "2", "--out", tmp_path / "s.json", "--quiet")
+    assert p.returncode == 0, p.stderr
+    assert json.loads((tmp_path / "s.json").read_text())["stats"]["wall_s"] <= 4 + 1.0   # slack: shared machines
+
+
 @pytest.mark.parametrize("sig, code", [(signal.SIGINT, 130), (signal.SIGTERM, 143)])
 def test_signal_writes_valid_solution(small_kit, tmp_path, sig, code):
     out = tmp_path / "anytime.json"
