@@ -44,7 +44,7 @@ def _ignore_sigint() -> None:
     signal.signal(signal.SIGINT, signal.SIG_IGN)
 
 
-def serve(checkpoint: str, device: str, threads: int, workers: int, requests, replies) -> None:
+def serve(checkpoint: str, device: str, threads: int, workers: int, requests, replies, ready) -> None:
     import numpy as np
     import torch
 
@@ -53,6 +53,7 @@ def serve(checkpoint: str, device: str, threads: int, workers: int, requests, re
     _ignore_sigint()
     torch.set_num_threads(threads)
     model = load_policy(checkpoint, map_location=device)[0].to(device).eval()
+    ready.put(True)
     while True:
         first = requests.get()
         if first is None:
@@ -88,12 +89,25 @@ class InferenceServer:
         self._manager.start(_ignore_sigint)
         self._requests = self._manager.Queue()
         self._replies = [self._manager.Queue() for _ in range(workers)]
-        threads = 1 if self.device != "cpu" else workers
-        self._process = ctx.Process(target=serve, daemon=True,
-                                    args=(checkpoint, self.device, threads, workers, self._requests, self._replies))
+        self._ready = self._manager.Queue()
+        # one thread: on CPU the server shares the cores with the workers' geometry
+        self._process = ctx.Process(target=serve, daemon=True, args=(
+            checkpoint, self.device, 1, workers, self._requests, self._replies, self._ready))
 
     def endpoint(self, worker: int) -> Endpoint:
         return Endpoint(self._requests, self._replies[worker], worker)
+
+    def wait_ready(self, stop) -> bool:
+        """Block until the model is loaded (seconds: torch starts in a fresh process), so no
+        worker waits on a server that is still starting; False when `stop` was set meanwhile."""
+        t0 = time.monotonic()
+        while not stop.is_set():
+            try:
+                return self._ready.get(timeout=0.1)
+            except queue.Empty:
+                if not self._process.is_alive() or time.monotonic() - t0 > REPLY_TIMEOUT_S:
+                    raise RuntimeError("the policy inference server did not start") from None
+        return False
 
     def __enter__(self) -> "InferenceServer":
         self._process.start()
@@ -101,7 +115,7 @@ class InferenceServer:
 
     def __exit__(self, *exc) -> None:
         self._requests.put(None)
-        self._process.join(timeout=10)
+        self._process.join(timeout=0.5)   # it holds nothing worth waiting for (torch's teardown takes seconds)
         if self._process.is_alive():
             self._process.kill()
         self._manager.shutdown()

@@ -138,9 +138,12 @@ def run_parallel(inst: Instance, seed: int, workers: int, budget_s: float | None
                              for w in range(workers)], on_progress, stop or threading.Event(), shared)
     from .inference_server import InferenceServer
 
+    stop = stop or threading.Event()
     with InferenceServer(cfg.policy, workers) as server:
+        if not server.wait_ready(stop):   # stopped while it started: the workers stop at once
+            shared.stop_file.touch()
         return _run_workers([(inst, seed, w, ends_at, moves, cfg, warm, shared, stats, server.endpoint(w))
-                             for w in range(workers)], on_progress, stop or threading.Event(), shared)
+                             for w in range(workers)], on_progress, stop, shared)
 
 
 def _wants_server(cfg: SearchConfig) -> bool:
