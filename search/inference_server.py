@@ -3,10 +3,10 @@
 Each worker advances its episodes in lock-step and needs one forward pass per step (issue 5).
 Served locally, that is one small batch per worker; served here, the requests that arrive
 within GATHER_S of each other become one batch on the best device (a GPU when there is one),
-and the workers keep their cores for geometry. Whether it pays on CPU is measured by
-`scripts/bench_inference.py --server` (SearchConfig.policy_server: "auto" turns it on only
-where a GPU exists). Stage 2, when the policy places too, stays in the worker: its NFP tokens
-are built there.
+and the workers keep their cores for geometry. On CPU it does not pay (measured by
+`scripts/bench_inference.py`, part (c): x0.66 moves/s on 2 cores, benchmarks/README.md):
+layouts/s peak near batch 16, so SearchConfig.policy_server "auto" turns it on only where a GPU
+exists. Stage 2, when the policy places too, stays in the worker: its NFP tokens are built there.
 """
 
 from __future__ import annotations
