@@ -14,6 +14,7 @@ import fcntl
 import pickle
 import signal
 import threading
+from contextlib import ExitStack
 import time
 from dataclasses import dataclass
 from pathlib import Path
@@ -133,16 +134,17 @@ def run_parallel(inst: Instance, seed: int, workers: int, budget_s: float | None
     process serves every worker's policy passes. The workers stop FINISH_RESERVE_S before the
     budget ends, however long they took to start."""
     ends_at = None if budget_s is None else time.time() + max(0.0, budget_s - FINISH_RESERVE_S)
-    if not _wants_server(cfg):
-        return _run_workers([(inst, seed, w, ends_at, moves, cfg, warm, shared, stats, None)
-                             for w in range(workers)], on_progress, stop or threading.Event(), shared)
-    from .inference_server import InferenceServer
-
     stop = stop or threading.Event()
-    with InferenceServer(cfg.policy, workers) as server:
-        if not server.wait_ready(stop):   # stopped while it started: the workers stop at once
-            shared.stop_file.touch()
-        return _run_workers([(inst, seed, w, ends_at, moves, cfg, warm, shared, stats, server.endpoint(w))
+    with ExitStack() as stack:
+        endpoints: list = [None] * workers
+        if _wants_server(cfg):
+            from .inference_server import InferenceServer
+
+            server = stack.enter_context(InferenceServer(cfg.policy, workers))
+            if not server.wait_ready(stop):   # stopped while it started: the workers stop at once
+                shared.stop_file.touch()
+            endpoints = [server.endpoint(w) for w in range(workers)]
+        return _run_workers([(inst, seed, w, ends_at, moves, cfg, warm, shared, stats, endpoints[w])
                              for w in range(workers)], on_progress, stop, shared)
 
 
