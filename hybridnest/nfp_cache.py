@@ -26,10 +26,13 @@ def collision_rings(inst: Instance, k: int, scale: float) -> list[Ring]:
     outline, holes = it.outline, list(it.holes)
     if len(outline) + sum(len(h) for h in holes) > DENSE_OUTLINE:
         tolerance = DENSE_TOLERANCE * diameter(outline)
-        simple = shapely.Polygon(outline, holes).simplify(tolerance, preserve_topology=True)
+        true = shapely.Polygon(outline, holes)
+        simple = true.simplify(tolerance, preserve_topology=True)
         outline = oriented(np.asarray(simple.exterior.coords)[:-1], ccw=True)
         holes = [oriented(np.asarray(h.coords)[:-1], ccw=False) for h in simple.interiors]
-        grow += tolerance   # every true point lies within `tolerance` of the simplified rings
+        # GEOS's topology-preserving simplifier can stray past `tolerance` near a ring's start, so
+        # grow by the measured distance (edges densified so it is not only the vertices').
+        grow += 1.01 * shapely.hausdorff_distance(true.boundary, simple.boundary, densify=0.25)
     rings = offset_polygon(outline, holes, grow, scale)
     outer = max(rings, key=signed_area)
     return [outer] + [r for r in rings if signed_area(r) < 0]

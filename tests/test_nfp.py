@@ -2,7 +2,7 @@
 
 import numpy as np
 import shapely
-from hypothesis import given, settings
+from hypothesis import example, given, settings
 from hypothesis import strategies as st
 
 from hybridnest.forbidden import sample_boundary
@@ -104,6 +104,7 @@ def test_big_piece_covering_a_hole_overlaps():
 
 @settings(max_examples=15, deadline=None)
 @given(st.integers(201, 900), st.integers(0, 10**6), st.sampled_from([0.0, 2.0]))
+@example(n=201, seed=81, spacing=0.0)   # GEOS strayed past its tolerance at the ring's start
 def test_dense_outlines_get_simpler_collision_shapes_that_still_contain_them(n, seed, spacing):
     from hybridnest.constants import CLIPPER_RANGE
     from hybridnest.instance import instance_from_dict
