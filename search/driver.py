@@ -2,10 +2,12 @@
 
 Each episode starts from the elite buffer (the seed: 30 % of starts) or from a random
 constructive layout, then applies relocate and ruin-and-recreate moves, accepting those that do
-not raise the panel cost; with a policy (`SearchConfig.policy`), `policy_episodes` episodes
-advance in lock-step and a share of their moves comes from the policy, batched. Episode results
-feed the elite buffer. Stops at the deadline, after a fixed number
-of moves (deterministic runs), or when told to.
+not raise the panel cost. A share of the time goes to compressing the worker's best layout
+(search/separator.py: shrink its box, resolve the overlaps); the episode goes on from each
+success. With a policy (`SearchConfig.policy`), `policy_episodes` episodes advance in lock-step
+and a share of their moves comes from the policy, batched. Episode results feed the elite
+buffer. Stops at the deadline, after a fixed number of moves (deterministic runs), or when told
+to.
 """
 
 from __future__ import annotations
@@ -26,6 +28,9 @@ from hybridnest.verify import layout_problems
 from .config import SearchConfig
 from .elite_buffer import EliteBuffer
 from .proposals import RotationProposal, not_worse, relocate, ruin_and_recreate
+from .separator import compress
+
+COMPRESS_RANGE = 20.0   # compression slices are log-uniform in [compress_ratio / 20, compress_ratio]
 
 
 @dataclass
@@ -106,6 +111,17 @@ def run_worker(inst: Instance, seed: int, worker: int, budget_s: float | None, m
             return None
         return ep.layout.moved(c, rot, p.translation), p.cost
 
+    spent = {"s": 0.0, "moves": 0}   # by compressions
+
+    def wants_compression() -> bool:
+        """Compress while compressions took less than their share: of the time, or of the moves
+        in a fixed-move (deterministic) run."""
+        if cfg.compress_share <= 0 or len(inst.copies) < 2:
+            return False
+        if moves is not None:
+            return spent["moves"] < cfg.compress_share * res.moves
+        return spent["s"] < cfg.compress_share * (time.perf_counter() - t0)
+
     # the episodes advance in lock-step so the policy serves them with one forward pass
     episodes: list[Episode | None] = [None] * (cfg.policy_episodes if proposer else 1)
     while not out_of_budget():
@@ -128,12 +144,23 @@ def run_worker(inst: Instance, seed: int, worker: int, budget_s: float | None, m
                 break
             if moves is None:  # time-based runs only: a fixed move count must not depend on timing
                 rotations.explore = cache.compute_s <= cfg.nfp_time_share * (time.perf_counter() - t0)
+            made = 1
             if e in proposals:
                 name, step = "policy", policy_step(ep, proposals[e])
+            elif res.layout is not None and wants_compression():
+                # sparrow's exploration: shrink the best layout known (this worker's, or one shared
+                # by another worker), the episode goes on from it
+                name, started = "compress", time.perf_counter()
+                occ, target = max([(res.occupancy, res.layout), *([elite.best()] if len(elite) else [])],
+                                  key=lambda e: e[0])
+                ratio = cfg.compress_ratio * COMPRESS_RANGE ** -rng.random()
+                step, made = compress(inst, cache, rotations, target, total / occ, ratio, rng, out_of_budget)
+                spent["s"] += time.perf_counter() - started
+                spent["moves"] += made
             else:
                 move = ruin_and_recreate if rng.random() < cfg.ruin_rate else relocate
                 name, step = move.__name__, move(inst, cache, rotations, ep.layout, ep.cost, cfg, rng)
-            res.moves += 1
+            res.moves += max(made, 1)   # a compression counts every copy move it made
             ep.moves += 1
             if step is not None:
                 ep.layout, ep.cost = step

@@ -1,0 +1,244 @@
+"""Compression through overlap: shrink the box, then separate the copies (DESIGN §6, after
+sparrow's exploration phase and its separator, `JeroenGar/sparrow` src/optimizer/).
+
+Relocate and ruin moves never leave the feasible set, so a layout whose box can shrink only when
+many copies move together is a dead end for them. `compress` takes a slice of width `ratio` x
+the box out of one axis at a random position (the copies beyond it shift in), which leaves
+overlaps, and `separate` resolves them: every colliding copy in turn moves to the pose of least
+weighted overlap inside the shrunk box, and the weights of pairs that keep colliding grow (guided
+local search, as in sparrow). The overlap of a pair is its penetration depth, the distance from
+the moving copy's reference point to the boundary of the pair's no-fit polygon when it lies
+inside: the shortest translation that separates them, exact, and free with the NFP cache.
+"""
+
+from __future__ import annotations
+
+from typing import Callable
+
+import numba
+import numpy as np
+
+from hybridnest.constants import COLLISION_MARGIN
+from hybridnest.instance import Instance
+from hybridnest.layout import Layout, bounding_box, layout_cost
+from hybridnest.geometry import rotate
+from hybridnest.nfp_cache import NFPCache
+from hybridnest.verify import _point_segment_d2, layout_problems
+
+from .proposals import RotationProposal
+
+# sparrow's table of parameters (explore phase): K_x strikes of N_x rounds without progress,
+# GLS weights grown by M_u on colliding pairs and decayed by M_d (never below 1) on the others
+SEPARATE_STRIKES = 3
+SEPARATE_ROUNDS = 10
+WEIGHT_GROWTH = 1.2
+WEIGHT_DECAY = 0.95
+BOX_SAMPLES = 40        # poses drawn uniformly in the box per copy move ...
+LOCAL_SAMPLES = 20      # ... and near the copy's current pose (LOCAL_SPREAD x the box size)
+LOCAL_SPREAD = 0.05
+REFINE_ROUNDS = 12      # coordinate descent after sampling, step halved when stuck
+REFINE_STEP = 0.01      # first step, x the box size
+ROTATE_SHARE = 0.25     # copy moves that also try one other rotation
+
+
+@numba.njit(cache=True)
+def _depths(points, edges, first, boxes):
+    """(m, K) penetration depths of `points` into K no-fit polygons: the edges of polygon k are
+    edges[first[k]:first[k + 1]] (x0, y0, x1, y1; even-odd rings), its box boxes[k]."""
+    m, K = points.shape[0], first.shape[0] - 1
+    out = np.zeros((m, K))
+    for p in range(m):
+        px, py = points[p, 0], points[p, 1]
+        for k in range(K):
+            if px <= boxes[k, 0] or px >= boxes[k, 2] or py <= boxes[k, 1] or py >= boxes[k, 3]:
+                continue
+            inside = False
+            best = np.inf
+            for e in range(first[k], first[k + 1]):
+                ax, ay, bx, by = edges[e, 0], edges[e, 1], edges[e, 2], edges[e, 3]
+                if (ay > py) != (by > py) and ax + (py - ay) * (bx - ax) / (by - ay) > px:
+                    inside = not inside
+                best = min(best, _point_segment_d2(px, py, ax, ay, bx, by))
+            if inside:
+                out[p, k] = np.sqrt(best)
+    return out
+
+
+class Overlaps:
+    """Pairwise penetration depths of a (possibly overlapping) layout, and the weighted overlap
+    of candidate poses of one copy against all others."""
+
+    def __init__(self, inst: Instance, cache: NFPCache, layout: Layout):
+        self.inst, self.cache, self.layout = inst, cache, layout
+        # depths within the collision margin leave the true outlines apart: touching, not overlap
+        self.touching = COLLISION_MARGIN * inst.length_scale
+        n = len(inst.copies)
+        self.depth = np.zeros((n, n))
+        self.weight = np.ones((n, n))
+        for c in range(n):
+            self.depth[c] = self.depths(self.target(c, float(layout.rotation[c])), layout.translation[c][None])[0]
+        self.depth = np.maximum(self.depth, self.depth.T)
+
+    def target(self, c: int, rot: float) -> tuple:
+        """The no-fit polygons of copy c at rotation `rot` against every other copy, packed for
+        `depths` (built once per pose search, evaluated many times)."""
+        copies, lay = self.inst.copies, self.layout
+        edges, first, boxes, cols = [], [0], [], []
+        for j in range(len(copies)):
+            if j == c:
+                continue
+            nfp = self.cache.placed(copies[j], float(lay.rotation[j]), lay.translation[j], copies[c], rot)
+            pts = np.vstack(nfp)
+            boxes.append((*pts.min(0), *pts.max(0)))
+            edges += [np.hstack([r, np.roll(r, -1, axis=0)]) for r in nfp]
+            first.append(first[-1] + len(pts))
+            cols.append(j)
+        if not cols:
+            return None
+        return np.vstack(edges), np.array(first, dtype=np.int64), np.array(boxes), cols
+
+    def depths(self, target: tuple | None, points: np.ndarray) -> np.ndarray:
+        """(m, n) depths of the target's copy at `points` into every other copy (0 for itself)."""
+        out = np.zeros((len(points), len(self.inst.copies)))
+        if target is not None:
+            edges, first, boxes, cols = target
+            out[:, cols] = _depths(np.ascontiguousarray(points, dtype=float), edges, first, boxes)
+        return np.where(out > self.touching, out, 0.0)
+
+    def total(self) -> float:
+        return float(np.triu(self.depth, 1).sum())
+
+    def colliding(self) -> np.ndarray:
+        return np.flatnonzero((self.depth > 0).any(axis=1))
+
+    def place(self, c: int, rot: float, t: np.ndarray, depth_row: np.ndarray) -> None:
+        self.layout.rotation[c], self.layout.translation[c] = rot, t
+        self.depth[c], self.depth[:, c] = depth_row, depth_row
+
+    def reweigh(self) -> None:
+        hit = self.depth > 0
+        self.weight = np.where(hit, self.weight * WEIGHT_GROWTH, np.maximum(1.0, self.weight * WEIGHT_DECAY))
+
+
+def _translation_range(inst: Instance, c: int, rot: float, box: np.ndarray) -> np.ndarray | None:
+    """[tx0, ty0, tx1, ty1]: where copy c's reference point may go so it stays inside `box`."""
+    outline = rotate(inst.items[inst.copies[c]].outline, rot)
+    lo = box[:2] - outline.min(0)
+    hi = box[2:] - outline.max(0)
+    if (hi < lo).any():
+        return None
+    return np.concatenate([lo, hi])
+
+
+def _best_pose(ov: Overlaps, c: int, rot: float, box: np.ndarray, rng: np.random.Generator):
+    """(weighted overlap, translation, depth row) of the best pose of copy c at rotation `rot`
+    inside `box`: the best of uniform and local samples, refined by coordinate descent."""
+    span = _translation_range(ov.inst, c, rot, box)
+    if span is None:
+        return None
+    lo, hi = span[:2], span[2:]
+    size = box[2:] - box[:2]
+    here = np.clip(ov.layout.translation[c], lo, hi)
+    pts = np.vstack([here[None],
+                     lo + rng.random((BOX_SAMPLES, 2)) * (hi - lo),
+                     np.clip(here + rng.normal(0, LOCAL_SPREAD, (LOCAL_SAMPLES, 2)) * size, lo, hi)])
+    w, target = ov.weight[c], ov.target(c, rot)
+
+    def score(points):
+        d = ov.depths(target, points)
+        return d @ w, d
+
+    e, d = score(pts)
+    k = int(np.argmin(e))
+    best_e, best_t, best_d = float(e[k]), pts[k], d[k]
+    step = REFINE_STEP * size
+    for _ in range(REFINE_ROUNDS):
+        if best_e <= 0:
+            break
+        moves = np.clip(best_t + np.array([[1, 0], [-1, 0], [0, 1], [0, -1]]) * step, lo, hi)
+        e, d = score(moves)
+        k = int(np.argmin(e))
+        if e[k] < best_e:
+            best_e, best_t, best_d = float(e[k]), moves[k], d[k]
+        else:
+            step = step / 2
+    return best_e, best_t.copy(), best_d
+
+
+def separate(inst: Instance, cache: NFPCache, rotations: RotationProposal, layout: Layout,
+             box: np.ndarray, rng: np.random.Generator, should_stop: Callable[[], bool]) -> tuple[Layout | None, int]:
+    """Push every copy inside `box`, then move colliding copies inside it until none collide
+    (the layout) or the strikes run out (None, also when a copy cannot fit the box); also
+    returns the number of copy moves made."""
+    layout = layout.copy()
+    for c in range(len(inst.copies)):
+        span = _translation_range(inst, c, float(layout.rotation[c]), box)
+        if span is None:
+            return None, 0
+        layout.translation[c] = np.clip(layout.translation[c], span[:2], span[2:])
+    ov = Overlaps(inst, cache, layout)
+    best_total, best = ov.total(), ov.layout.copy()
+    moves = 0
+    for _ in range(SEPARATE_STRIKES):
+        stale = 0
+        while stale < SEPARATE_ROUNDS:
+            if best_total <= 0:
+                return best, moves
+            if should_stop():
+                return None, moves
+            for c in rng.permutation(ov.colliding()):
+                if not (ov.depth[c] > 0).any():   # freed by an earlier move of this round
+                    continue
+                rot = float(ov.layout.rotation[c])
+                found = _best_pose(ov, c, rot, box, rng)
+                if rng.random() < ROTATE_SHARE:
+                    other = rotations.draw(inst.copies[c], rot, rng)
+                    alt = _best_pose(ov, c, other, box, rng) if other != rot else None
+                    if alt is not None and (found is None or alt[0] < found[0]):
+                        found, rot = alt, other
+                moves += 1
+                if found is not None:
+                    ov.place(c, rot, found[1], found[2])
+            ov.reweigh()
+            total = ov.total()
+            if total < best_total * (1 - 1e-9):
+                best_total, best, stale = total, ov.layout.copy(), 0
+            else:
+                stale += 1
+        ov = _restored(ov, best)   # the next strike starts from the least overlap, weights kept
+    return (best, moves) if best_total <= 0 else (None, moves)
+
+
+def _restored(ov: Overlaps, layout: Layout) -> Overlaps:
+    weight = ov.weight
+    out = Overlaps(ov.inst, ov.cache, layout.copy())
+    out.weight = weight
+    return out
+
+
+def compress(inst: Instance, cache: NFPCache, rotations: RotationProposal, layout: Layout, cost: float,
+             ratio: float, rng: np.random.Generator, should_stop: Callable[[], bool]) -> tuple[tuple[Layout, float] | None, int]:
+    """Take a slice of `ratio` x the box's extent out of one axis (only x in strip mode) at a
+    random position, shift the copies whose centre lies beyond it in, and separate. Returns ((layout, panel
+    cost) or None when it failed or is not cheaper, copy moves made)."""
+    n = len(inst.copies)
+    if n < 2:
+        return None, 0
+    box = bounding_box(inst, layout)
+    axis = 0 if inst.panel.height is not None else int(rng.integers(2))
+    extent = box[2 + axis] - box[axis]
+    cut = box[axis] + rng.random() * extent
+    delta = ratio * extent
+    shrunk = box.copy()
+    shrunk[2 + axis] -= delta
+    out = layout.copy()
+    for c in range(n):
+        outline = rotate(inst.items[inst.copies[c]].outline, float(out.rotation[c]))
+        centre = out.translation[c, axis] + (outline[:, axis].min() + outline[:, axis].max()) / 2
+        if centre > cut:
+            out.translation[c, axis] -= delta
+    separated, moves = separate(inst, cache, rotations, out, shrunk, rng, should_stop)
+    if separated is None or layout_problems(inst, separated):
+        return None, moves
+    new_cost = layout_cost(inst, separated)
+    return ((separated, new_cost) if new_cost < cost * (1 - 1e-12) else None), moves

@@ -1,0 +1,76 @@
+"""The separator: penetration depths match shapely, overlaps get resolved, compression only ever
+returns valid, strictly smaller layouts."""
+
+import numpy as np
+import shapely
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+from hybridnest import load_instance
+from hybridnest.construct import construct
+from hybridnest.layout import Layout, bounding_box, layout_cost
+from hybridnest.nfp_cache import NFPCache
+from hybridnest.verify import layout_problems
+from search.config import SearchConfig
+from search.proposals import RotationProposal
+from search.separator import Overlaps, compress, separate
+
+from conftest import EXAMPLES, star
+
+
+@settings(max_examples=20, deadline=None)
+@given(st.integers(5, 40), st.integers(5, 40), st.integers(0, 10**6))
+def test_depth_is_the_distance_to_the_no_fit_polygon_from_inside(na, nb, seed):
+    a, b = star(na, seed), star(nb, seed + 1)
+    inst = load_instance({"items": [{"outline": a.tolist()}, {"outline": b.tolist()}]})
+    cache = NFPCache(inst)
+    ov = Overlaps(inst, cache, Layout(np.zeros(2), np.zeros((2, 2))))
+    nfp = cache.placed(0, 0.0, np.zeros(2), 1, 0.0)
+    region = shapely.union_all([shapely.Polygon(r) for r in nfp if shapely.Polygon(r).exterior.is_ccw])
+    region = region.difference(shapely.union_all([shapely.Polygon(r) for r in nfp if not shapely.Polygon(r).exterior.is_ccw]))
+    pts = np.random.default_rng(seed).uniform(-25, 25, (200, 2))
+    got = ov.depths(ov.target(1, 0.0), pts)[:, 0]
+    for p, d in zip(pts, got):
+        q = shapely.Point(p)
+        want = region.boundary.distance(q) if region.contains(q) else 0.0
+        if want > 1e-6:   # within the collision margin a depth reads as touching
+            assert abs(d - want) < 1e-9 * max(1.0, want)
+        else:
+            assert d < 1e-6
+
+
+def test_separate_resolves_overlapping_copies_inside_the_box():
+    inst = load_instance(EXAMPLES / "pcb8.json")
+    rng = np.random.default_rng(3)
+    cache = NFPCache(inst)
+    rotations = RotationProposal(inst, SearchConfig())
+    feasible = construct(inst, cache, rotations.draw, rng)
+    box = bounding_box(inst, feasible)
+    box[2:] += 0.05 * (box[2:] - box[:2])   # some room, then every copy piled near the centre
+    piled = feasible.copy()
+    piled.translation = feasible.translation * 0.7 + 0.3 * (box[:2] + box[2:]) / 2
+    assert Overlaps(inst, cache, piled).total() > 0
+    out, moves = separate(inst, cache, rotations, piled, box, rng, lambda: False)
+    assert out is not None and moves > 0
+    assert layout_problems(inst, out) == []
+    b = bounding_box(inst, out)
+    assert (b[:2] >= box[:2] - 1e-9).all() and (b[2:] <= box[2:] + 1e-9).all()
+
+
+def test_compression_returns_valid_smaller_layouts_or_nothing():
+    inst = load_instance(EXAMPLES / "pcb8.json")
+    rng = np.random.default_rng(0)
+    cache = NFPCache(inst)
+    rotations = RotationProposal(inst, SearchConfig())
+    layout = construct(inst, cache, rotations.draw, rng)
+    cost = layout_cost(inst, layout)
+    shrunk = 0
+    for _ in range(6):
+        step, moves = compress(inst, cache, rotations, layout, cost, 0.01, rng, lambda: False)
+        if step is None:
+            continue
+        layout, new_cost = step
+        assert layout_problems(inst, layout) == []
+        assert new_cost < cost and abs(new_cost - layout_cost(inst, layout)) <= 1e-9 * cost
+        cost, shrunk = new_cost, shrunk + 1
+    assert shrunk >= 1   # a fresh constructive layout has slack to take out
