@@ -15,7 +15,7 @@ class SearchConfig:
     ruin_rate: float = 0.2          # share of moves that lift and reinsert 2..ruin_max copies
     ruin_max: int = 3
     side_ruin: float = 0.0          # share of ruins that lift every copy touching one side of the box
-    compress_share: float = 0.5     # share of the time spent shrinking the best box and separating overlaps
+    compress_share: float = 0.5     # share of the time spent shrinking episodes' boxes and separating overlaps
     compress_ratio: float = 0.005   # the largest slice taken out, x the box (search/driver.py)
     keep_rotation: float = 0.35     # rotation proposals: keep, nudge by a few bins, take one of
     nudge_rotation: float = 0.2     # the item's own axes (min-area rectangle), reuse an angle

@@ -2,10 +2,11 @@
 
 Each episode starts from the elite buffer (the seed: 30 % of starts) or from a random
 constructive layout, then applies relocate and ruin-and-recreate moves, accepting those that do
-not raise the panel cost. A share of the time goes to compressing the worker's best layout
-(search/separator.py: shrink its box, resolve the overlaps); the episode goes on from each
-success. With a policy (`SearchConfig.policy`), `policy_episodes` episodes advance in lock-step
-and a share of their moves comes from the policy, batched. Episode results feed the elite
+not raise the panel cost, and compressions (search/separator.py: shrink the box, resolve the
+overlaps) for a share of the time, kept when they succeed: a memetic mix, relocation explores
+structures and compression tightens each episode's. With a policy (`SearchConfig.policy`),
+`policy_episodes` episodes advance in lock-step and a share of their moves comes from the
+policy, batched. Episode results feed the elite
 buffer. Stops at the deadline, after a fixed number of moves (deterministic runs), or when told
 to.
 """
@@ -64,6 +65,7 @@ class Episode:
     best_cost: float
     best_layout: Layout
     moves: int = 0
+    unshrinkable: float = -1.0   # the cost at which no axis of the box could shrink
 
 
 def run_worker(inst: Instance, seed: int, worker: int, budget_s: float | None, moves: int | None,
@@ -113,10 +115,11 @@ def run_worker(inst: Instance, seed: int, worker: int, budget_s: float | None, m
 
     spent = {"s": 0.0, "moves": 0}   # by compressions
 
-    def wants_compression() -> bool:
+    def wants_compression(ep: Episode) -> bool:
         """Compress while compressions took less than their share: of the time, or of the moves
-        in a fixed-move (deterministic) run."""
-        if cfg.compress_share <= 0 or len(inst.copies) < 2:
+        in a fixed-move (deterministic) run; not a layout no axis of which can shrink (the
+        panel's minimum sizes pad it anyway)."""
+        if cfg.compress_share <= 0 or len(inst.copies) < 2 or ep.cost == ep.unshrinkable:
             return False
         if moves is not None:
             return spent["moves"] < cfg.compress_share * res.moves
@@ -147,16 +150,15 @@ def run_worker(inst: Instance, seed: int, worker: int, budget_s: float | None, m
             made = 1
             if e in proposals:
                 name, step = "policy", policy_step(ep, proposals[e])
-            elif res.layout is not None and wants_compression():
-                # sparrow's exploration: shrink the best layout known (this worker's, or one shared
-                # by another worker), the episode goes on from it
+            elif wants_compression(ep):
+                # sparrow's exploration on the episode's layout: shrink its box, separate
                 name, started = "compress", time.perf_counter()
-                occ, target = max([(res.occupancy, res.layout), *([elite.best()] if len(elite) else [])],
-                                  key=lambda e: e[0])
                 ratio = cfg.compress_ratio * COMPRESS_RANGE ** -rng.random()
-                step, made = compress(inst, cache, rotations, target, total / occ, ratio, rng, out_of_budget)
+                step, made = compress(inst, cache, rotations, ep.layout, ep.cost, ratio, rng, out_of_budget)
                 spent["s"] += time.perf_counter() - started
                 spent["moves"] += made
+                if made == 0:
+                    ep.unshrinkable = ep.cost
             else:
                 move = ruin_and_recreate if rng.random() < cfg.ruin_rate else relocate
                 name, step = move.__name__, move(inst, cache, rotations, ep.layout, ep.cost, cfg, rng)

@@ -77,13 +77,24 @@ class RotationProposal:
         return a
 
 
-def pick_copy(inst: Instance, layout: Layout, cfg: SearchConfig, rng: np.random.Generator) -> int:
-    """A random copy, biased to those defining the bounding box: moving them can shrink it."""
+def edge_copies(inst: Instance, boxes: np.ndarray, sides=range(4)) -> np.ndarray:
+    """The copies whose boxes touch the given sides of the layout's box (0 left, 1 bottom,
+    2 right, 3 top)."""
+    tol = 1e-9 * inst.length_scale
+    touch = np.zeros(len(boxes), bool)
+    for side in sides:
+        edge = boxes[:, side].min() if side < 2 else boxes[:, side].max()
+        touch |= np.abs(boxes[:, side] - edge) <= tol
+    return np.flatnonzero(touch)
+
+
+def pick_copy(inst: Instance, layout: Layout, cfg: SearchConfig, rng: np.random.Generator,
+              boxes: np.ndarray | None = None) -> int:
+    """A random copy, biased to those defining the bounding box: moving them can shrink it.
+    `boxes`: the layout's copy boxes, when the caller has them."""
     n = len(inst.copies)
     if rng.random() < cfg.boundary_pick:
-        b = copy_boxes(inst, layout)
-        edge = np.flatnonzero((b[:, 0] <= b[:, 0].min() + 1e-12) | (b[:, 1] <= b[:, 1].min() + 1e-12) |
-                              (b[:, 2] >= b[:, 2].max() - 1e-12) | (b[:, 3] >= b[:, 3].max() - 1e-12))
+        edge = edge_copies(inst, copy_boxes(inst, layout) if boxes is None else boxes)
         return int(edge[rng.integers(len(edge))])
     return int(rng.integers(n))
 
@@ -117,12 +128,10 @@ def ruin_and_recreate(inst: Instance, cache: NFPCache, rotations: RotationPropos
     b = copy_boxes(inst, layout)
     lifted = None
     if rng.random() < cfg.side_ruin:
-        side = int(rng.integers(4))
-        edge = b[:, side].min() if side < 2 else b[:, side].max()
-        lifted = np.flatnonzero(np.abs(b[:, side] - edge) <= 1e-9 * inst.length_scale)
+        lifted = edge_copies(inst, b, [int(rng.integers(4))])
         lifted = lifted if len(lifted) < n else None
     if lifted is None:
-        first = pick_copy(inst, layout, cfg, rng)
+        first = pick_copy(inst, layout, cfg, rng, b)
         centre = (b[:, :2] + b[:, 2:]) / 2
         near = np.argsort(np.hypot(*(centre - centre[first]).T))
         lifted = near[:int(rng.integers(2, min(cfg.ruin_max, n - 1) + 1))]

@@ -216,16 +216,29 @@ def _restored(ov: Overlaps, layout: Layout) -> Overlaps:
     return out
 
 
+def shrinkable_axes(inst: Instance, box: np.ndarray) -> list[int]:
+    """The axes along which a smaller box makes a cheaper panel: not the height in strip mode,
+    not an axis the panel's minimum size pads anyway."""
+    w, h = box[2:] - box[:2]
+    panel, m = inst.panel, inst.margin
+    axes = [0] if w + 2 * m > panel.min_width else []
+    if panel.height is None and h + 2 * m > panel.min_height:
+        axes.append(1)
+    return axes
+
+
 def compress(inst: Instance, cache: NFPCache, rotations: RotationProposal, layout: Layout, cost: float,
              ratio: float, rng: np.random.Generator, should_stop: Callable[[], bool]) -> tuple[tuple[Layout, float] | None, int]:
-    """Take a slice of `ratio` x the box's extent out of one axis (only x in strip mode) at a
-    random position, shift the copies whose centre lies beyond it in, and separate. Returns ((layout, panel
-    cost) or None when it failed or is not cheaper, copy moves made)."""
+    """Take a slice of `ratio` x the box's extent out of one shrinkable axis at a random position, shift the copies whose centre lies beyond it in, and separate. Returns ((layout, panel
+    cost) or None when it failed or is not cheaper, copy moves made: 0 when no axis can shrink)."""
     n = len(inst.copies)
     if n < 2:
         return None, 0
     box = bounding_box(inst, layout)
-    axis = 0 if inst.panel.height is not None else int(rng.integers(2))
+    axes = shrinkable_axes(inst, box)
+    if not axes:
+        return None, 0
+    axis = axes[int(rng.integers(len(axes)))]
     extent = box[2 + axis] - box[axis]
     cut = box[axis] + rng.random() * extent
     delta = ratio * extent

@@ -34,6 +34,8 @@ def suggest(trial: optuna.Trial, base: SearchConfig) -> SearchConfig:
         boundary_pick=trial.suggest_float("boundary_pick", 0.0, 1.0),
         ruin_rate=trial.suggest_float("ruin_rate", 0.0, 0.5),
         side_ruin=trial.suggest_float("side_ruin", 0.0, 1.0),
+        compress_share=trial.suggest_float("compress_share", 0.0, 0.9),
+        compress_ratio=trial.suggest_float("compress_ratio", 5e-4, 0.05, log=True),
         keep_rotation=trial.suggest_float("keep_rotation", 0.1, 0.6),
         nudge_rotation=trial.suggest_float("nudge_rotation", 0.0, 0.4),
         aligned_rotation=trial.suggest_float("aligned_rotation", 0.0, 0.3),

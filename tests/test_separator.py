@@ -13,7 +13,7 @@ from hybridnest.nfp_cache import NFPCache
 from hybridnest.verify import layout_problems
 from search.config import SearchConfig
 from search.proposals import RotationProposal
-from search.separator import Overlaps, compress, separate
+from search.separator import Overlaps, compress, separate, shrinkable_axes
 
 from conftest import EXAMPLES, star
 
@@ -74,3 +74,21 @@ def test_compression_returns_valid_smaller_layouts_or_nothing():
         assert new_cost < cost and abs(new_cost - layout_cost(inst, layout)) <= 1e-9 * cost
         cost, shrunk = new_cost, shrunk + 1
     assert shrunk >= 1   # a fresh constructive layout has slack to take out
+
+
+def test_only_axes_that_make_the_panel_cheaper_are_shrunk():
+    square = {"outline": [[0, 0], [10, 0], [10, 10], [0, 10]], "quantity": 2}
+    box = np.array([0.0, 0.0, 20.0, 10.0])
+    free = load_instance({"items": [square]})
+    strip = load_instance({"items": [square], "panel": {"height": 30}})
+    padded = load_instance({"items": [square], "panel": {"min_width": 100, "min_height": 100}})
+    tall = load_instance({"items": [square], "panel": {"min_height": 100}})
+    assert shrinkable_axes(free, box) == [0, 1]
+    assert shrinkable_axes(strip, box) == [0]
+    assert shrinkable_axes(padded, box) == []
+    assert shrinkable_axes(tall, box) == [0]
+    rng = np.random.default_rng(0)
+    cache = NFPCache(padded)
+    layout = construct(padded, cache, RotationProposal(padded, SearchConfig()).draw, rng)
+    assert compress(padded, cache, RotationProposal(padded, SearchConfig()), layout,
+                    layout_cost(padded, layout), 0.01, rng, lambda: False) == (None, 0)
