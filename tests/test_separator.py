@@ -39,12 +39,17 @@ def test_depth_is_the_distance_to_the_no_fit_polygon_from_inside(na, nb, seed):
             assert d < 1e-6
 
 
-def test_separate_resolves_overlapping_copies_inside_the_box():
-    inst = load_instance(EXAMPLES / "pcb8.json")
-    rng = np.random.default_rng(3)
+def constructed(kit, seed: int):
+    """A kit with its cache, rotation proposal, rng and a random constructive layout."""
+    inst = load_instance(kit)
+    rng = np.random.default_rng(seed)
     cache = NFPCache(inst)
     rotations = RotationProposal(inst, SearchConfig())
-    feasible = construct(inst, cache, rotations.draw, rng)
+    return inst, cache, rotations, rng, construct(inst, cache, rotations.draw, rng)
+
+
+def test_separate_resolves_overlapping_copies_inside_the_box():
+    inst, cache, rotations, rng, feasible = constructed(EXAMPLES / "pcb8.json", 3)
     box = bounding_box(inst, feasible)
     box[2:] += 0.05 * (box[2:] - box[:2])   # some room, then every copy piled near the centre
     piled = feasible.copy()
@@ -58,11 +63,7 @@ def test_separate_resolves_overlapping_copies_inside_the_box():
 
 
 def test_compression_returns_valid_smaller_layouts_or_nothing():
-    inst = load_instance(EXAMPLES / "pcb8.json")
-    rng = np.random.default_rng(0)
-    cache = NFPCache(inst)
-    rotations = RotationProposal(inst, SearchConfig())
-    layout = construct(inst, cache, rotations.draw, rng)
+    inst, cache, rotations, rng, layout = constructed(EXAMPLES / "pcb8.json", 0)
     cost = layout_cost(inst, layout)
     shrunk = 0
     for _ in range(6):
@@ -81,14 +82,13 @@ def test_only_axes_that_make_the_panel_cheaper_are_shrunk():
     box = np.array([0.0, 0.0, 20.0, 10.0])
     free = load_instance({"items": [square]})
     strip = load_instance({"items": [square], "panel": {"height": 30}})
-    padded = load_instance({"items": [square], "panel": {"min_width": 100, "min_height": 100}})
+    padded_kit = {"items": [square], "panel": {"min_width": 100, "min_height": 100}}
+    padded = load_instance(padded_kit)
     tall = load_instance({"items": [square], "panel": {"min_height": 100}})
     assert shrinkable_axes(free, box) == [0, 1]
     assert shrinkable_axes(strip, box) == [0]
     assert shrinkable_axes(padded, box) == []
     assert shrinkable_axes(tall, box) == [0]
-    rng = np.random.default_rng(0)
-    cache = NFPCache(padded)
-    layout = construct(padded, cache, RotationProposal(padded, SearchConfig()).draw, rng)
-    assert compress(padded, cache, RotationProposal(padded, SearchConfig()), layout,
-                    layout_cost(padded, layout), 0.01, rng, lambda: False) == (None, 0)
+    padded, cache, rotations, rng, layout = constructed(padded_kit, 0)
+    assert compress(padded, cache, rotations, layout, layout_cost(padded, layout), 0.01, rng,
+                    lambda: False) == (None, 0)
