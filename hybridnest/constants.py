@@ -24,8 +24,9 @@ SLAB_DEGREES = 21.27
 # Outlines denser than DENSE_OUTLINE vertices in all (finely flattened CAD arcs, full-resolution
 # coastlines) get collision shapes simplified by Douglas-Peucker at DENSE_TOLERANCE x their
 # diameter and grown by the distance the simplification measurably strayed, so they still contain
-# the true outline grown by half the spacing; layouts are verified on the true outlines. (Outlines of the benchmark, <= 200
-# vertices, are untouched: there simplification did not pay, see benchmarks/README.md.)
+# the true outline grown by half the spacing; layouts are verified on the true outlines.
+# (Outlines of the benchmark, <= 200 vertices, are untouched: there simplification did not pay,
+# see benchmarks/README.md.)
 DENSE_OUTLINE = 200
 DENSE_TOLERANCE = 2e-4
 

@@ -6,9 +6,8 @@ not raise the panel cost, and compressions (search/separator.py: shrink the box,
 overlaps) for a share of the time, kept when they succeed: a memetic mix, relocation explores
 structures and compression tightens each episode's. With a policy (`SearchConfig.policy`),
 `policy_episodes` episodes advance in lock-step and a share of their moves comes from the
-policy, batched. Episode results feed the elite
-buffer. Stops at the deadline, after a fixed number of moves (deterministic runs), or when told
-to.
+policy, batched. Episode results feed the elite buffer. Stops at the deadline, after a fixed
+number of moves (deterministic runs), or when told to.
 """
 
 from __future__ import annotations
@@ -65,7 +64,7 @@ class Episode:
     best_cost: float
     best_layout: Layout
     moves: int = 0
-    unshrinkable: float = -1.0   # the cost at which no axis of the box could shrink
+    unshrinkable: float = -1.0   # the cost at which compression found nothing to do
 
 
 def run_worker(inst: Instance, seed: int, worker: int, budget_s: float | None, moves: int | None,
@@ -117,9 +116,9 @@ def run_worker(inst: Instance, seed: int, worker: int, budget_s: float | None, m
 
     def wants_compression(ep: Episode) -> bool:
         """Compress while compressions took less than their share: of the time, or of the moves
-        in a fixed-move (deterministic) run; not a layout no axis of which can shrink (the
-        panel's minimum sizes pad it anyway)."""
-        if cfg.compress_share <= 0 or len(inst.copies) < 2 or ep.cost == ep.unshrinkable:
+        in a fixed-move (deterministic) run; not a layout compression found nothing to do in
+        (a single copy, or a box the panel's minimum sizes pad anyway)."""
+        if cfg.compress_share <= 0 or ep.cost == ep.unshrinkable:
             return False
         if moves is not None:
             return spent["moves"] < cfg.compress_share * res.moves

@@ -20,7 +20,7 @@ import numpy as np
 
 from hybridnest.constants import COLLISION_MARGIN
 from hybridnest.instance import Instance
-from hybridnest.layout import Layout, bounding_box, layout_cost
+from hybridnest.layout import Layout, copy_boxes, layout_cost
 from hybridnest.geometry import rotate
 from hybridnest.nfp_cache import NFPCache
 from hybridnest.verify import _point_segment_d2, layout_problems
@@ -76,7 +76,8 @@ class Overlaps:
         self.depth = np.zeros((n, n))
         self.weight = np.ones((n, n))
         for c in range(n):
-            self.depth[c] = self.depths(self.target(c, float(layout.rotation[c])), layout.translation[c][None])[0]
+            here = layout.translation[c][None]
+            self.depth[c] = self.depths(self.target(c, float(layout.rotation[c])), here)[0]
         self.depth = np.maximum(self.depth, self.depth.T)
 
     def target(self, c: int, rot: float) -> tuple:
@@ -166,7 +167,8 @@ def _best_pose(ov: Overlaps, c: int, rot: float, box: np.ndarray, rng: np.random
 
 
 def separate(inst: Instance, cache: NFPCache, rotations: RotationProposal, layout: Layout,
-             box: np.ndarray, rng: np.random.Generator, should_stop: Callable[[], bool]) -> tuple[Layout | None, int]:
+             box: np.ndarray, rng: np.random.Generator,
+             should_stop: Callable[[], bool]) -> tuple[Layout | None, int]:
     """Push every copy inside `box`, then move colliding copies inside it until none collide
     (the layout) or the strikes run out (None, also when a copy cannot fit the box); also
     returns the number of copy moves made."""
@@ -177,7 +179,7 @@ def separate(inst: Instance, cache: NFPCache, rotations: RotationProposal, layou
             return None, 0
         layout.translation[c] = np.clip(layout.translation[c], span[:2], span[2:])
     ov = Overlaps(inst, cache, layout)
-    best_total, best = ov.total(), ov.layout.copy()
+    best_total, best, best_depth = ov.total(), ov.layout.copy(), ov.depth.copy()
     moves = 0
     for _ in range(SEPARATE_STRIKES):
         stale = 0
@@ -202,18 +204,12 @@ def separate(inst: Instance, cache: NFPCache, rotations: RotationProposal, layou
             ov.reweigh()
             total = ov.total()
             if total < best_total * (1 - 1e-9):
-                best_total, best, stale = total, ov.layout.copy(), 0
+                best_total, best, best_depth, stale = total, ov.layout.copy(), ov.depth.copy(), 0
             else:
                 stale += 1
-        ov = _restored(ov, best)   # the next strike starts from the least overlap, weights kept
+        # the next strike starts from the least overlap, weights kept
+        ov.layout, ov.depth = best.copy(), best_depth.copy()
     return (best, moves) if best_total <= 0 else (None, moves)
-
-
-def _restored(ov: Overlaps, layout: Layout) -> Overlaps:
-    weight = ov.weight
-    out = Overlaps(ov.inst, ov.cache, layout.copy())
-    out.weight = weight
-    return out
 
 
 def shrinkable_axes(inst: Instance, box: np.ndarray) -> list[int]:
@@ -227,14 +223,18 @@ def shrinkable_axes(inst: Instance, box: np.ndarray) -> list[int]:
     return axes
 
 
-def compress(inst: Instance, cache: NFPCache, rotations: RotationProposal, layout: Layout, cost: float,
-             ratio: float, rng: np.random.Generator, should_stop: Callable[[], bool]) -> tuple[tuple[Layout, float] | None, int]:
-    """Take a slice of `ratio` x the box's extent out of one shrinkable axis at a random position, shift the copies whose centre lies beyond it in, and separate. Returns ((layout, panel
-    cost) or None when it failed or is not cheaper, copy moves made: 0 when no axis can shrink)."""
+def compress(inst: Instance, cache: NFPCache, rotations: RotationProposal, layout: Layout,
+             cost: float, ratio: float, rng: np.random.Generator,
+             should_stop: Callable[[], bool]) -> tuple[tuple[Layout, float] | None, int]:
+    """Take a slice of `ratio` x the box's extent out of one shrinkable axis at a random
+    position, shift the copies whose centre lies beyond it in, and separate. Returns ((layout,
+    panel cost) or None when it failed or is not cheaper, copy moves made: 0 when there is no
+    pair to separate or no axis can shrink)."""
     n = len(inst.copies)
     if n < 2:
         return None, 0
-    box = bounding_box(inst, layout)
+    boxes = copy_boxes(inst, layout)
+    box = np.concatenate([boxes[:, :2].min(axis=0), boxes[:, 2:].max(axis=0)])
     axes = shrinkable_axes(inst, box)
     if not axes:
         return None, 0
@@ -245,11 +245,7 @@ def compress(inst: Instance, cache: NFPCache, rotations: RotationProposal, layou
     shrunk = box.copy()
     shrunk[2 + axis] -= delta
     out = layout.copy()
-    for c in range(n):
-        outline = rotate(inst.items[inst.copies[c]].outline, float(out.rotation[c]))
-        centre = out.translation[c, axis] + (outline[:, axis].min() + outline[:, axis].max()) / 2
-        if centre > cut:
-            out.translation[c, axis] -= delta
+    out.translation[(boxes[:, axis] + boxes[:, 2 + axis]) / 2 > cut, axis] -= delta
     separated, moves = separate(inst, cache, rotations, out, shrunk, rng, should_stop)
     if separated is None or layout_problems(inst, separated):
         return None, moves
