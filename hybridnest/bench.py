@@ -34,6 +34,9 @@ POLICY_FLAGS = {"hybridnest": [], "hybridnest-heuristic": ["--policy", "none"],
                 "hybridnest-policy": ["--policy", "shipped"]}
 SOLVERS = (*POLICY_FLAGS, "sparrow-grid")
 GRACE_S = 120.0   # a run is killed after budget + this
+# solves run from the checkout this module belongs to, so they use the code `git_commit` records
+# (python -m puts the working folder first on the path)
+CODE_ROOT = Path(__file__).resolve().parent.parent
 
 
 def split_spec(spec: str, budget: float) -> tuple[str, float]:
@@ -45,12 +48,12 @@ def split_spec(spec: str, budget: float) -> tuple[str, float]:
 def solver_command(spec: str, kit: Path, budget: float, seed: int, workers: int, out: Path) -> list[str]:
     solver, budget = split_spec(spec, budget)
     if solver in POLICY_FLAGS:
-        return [sys.executable, "-m", "hybridnest", "solve", str(kit), "--budget", f"{budget:g}",
-                "--seed", str(seed), "--workers", str(workers), "--out", str(out), "--quiet",
+        return [sys.executable, "-m", "hybridnest", "solve", str(kit.resolve()), "--budget", f"{budget:g}",
+                "--seed", str(seed), "--workers", str(workers), "--out", str(out.resolve()), "--quiet",
                 *POLICY_FLAGS[solver]]
     if solver == "sparrow-grid":
-        return [sys.executable, "-m", "hybridnest.sparrow_grid", str(kit), "--budget", f"{budget:g}",
-                "--cores", str(workers), "--seed", str(seed), "--out", str(out)]
+        return [sys.executable, "-m", "hybridnest.sparrow_grid", str(kit.resolve()), "--budget", f"{budget:g}",
+                "--cores", str(workers), "--seed", str(seed), "--out", str(out.resolve())]
     raise InputError(f"--solvers: unknown solver {solver!r} (known: {', '.join(SOLVERS)}, "
                      "each optionally @BUDGET)")
 
@@ -91,7 +94,7 @@ def run_one(solver: str, kit: Path, budget: float, seed: int, workers: int, fold
     commit = git_commit()   # before the run: the code it starts with
     t0 = time.perf_counter()
     try:
-        proc = subprocess.run(cmd, capture_output=True, text=True, timeout=budget + GRACE_S)
+        proc = subprocess.run(cmd, capture_output=True, text=True, timeout=budget + GRACE_S, cwd=CODE_ROOT)
         failure = (proc.stderr.strip().splitlines() or ["no output"])[-1] if proc.returncode else ""
     except subprocess.TimeoutExpired:
         failure = f"killed after {budget + GRACE_S:.0f}s"
