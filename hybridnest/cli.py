@@ -88,7 +88,6 @@ def _search_config(path: str | None):
 
 def _cmd_solve(args) -> int:
     from .api import solve
-    from .instance import load_instance
     from .solution import load_solution
 
     inst = _instance(args)

@@ -14,9 +14,9 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .geometry import Ring, region, region_rings, resample_ring, rotate
+from .geometry import Ring, region, region_rings, resample_ring
 from .instance import Instance
-from .layout import Layout, copy_boxes
+from .layout import Layout, copy_boxes, rotated_box
 from .nfp_cache import NFPCache
 from .panel import panel_cost
 from .verify import placement_problem
@@ -100,8 +100,7 @@ def best_placement(inst: Instance, cache: NFPCache, layout: Layout, c: int, rot:
                    rings: list[Ring] | None = None) -> Placement | None:
     """The point of ∂F of least panel cost (ties: nearest the others' centre, then random); None
     when no point of ∂F fits the panel."""
-    outline = rotate(inst.items[inst.copies[c]].outline, rot)
-    box = np.array([*outline.min(0), *outline.max(0)])
+    box = rotated_box(inst, inst.copies[c], rot)
     others = others_box(inst, layout, c, present)
     if others is None:
         cost = float(evaluate(inst, np.zeros((1, 2)), box, None)[0][0])

@@ -35,12 +35,17 @@ def placed_rings(inst: Instance, layout: Layout, c: int) -> list[np.ndarray]:
     return [rotate(r, float(layout.rotation[c])) + layout.translation[c] for r in it.rings]
 
 
+def rotated_box(inst: Instance, k: int, rotation: float) -> np.ndarray:
+    """[xmin, ymin, xmax, ymax] of item k's outline turned by `rotation`, untranslated."""
+    r = rotate(inst.items[k].outline, rotation)
+    return np.array([*r.min(0), *r.max(0)])
+
+
 def copy_boxes(inst: Instance, layout: Layout) -> np.ndarray:
     """(n, 4) boxes [xmin, ymin, xmax, ymax] of the placed outlines."""
     out = np.empty((len(layout.rotation), 4))
     for c, k in enumerate(inst.copies):
-        r = rotate(inst.items[k].outline, float(layout.rotation[c])) + layout.translation[c]
-        out[c] = (*r.min(0), *r.max(0))
+        out[c] = rotated_box(inst, k, float(layout.rotation[c])) + np.tile(layout.translation[c], 2)
     return out
 
 

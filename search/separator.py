@@ -20,8 +20,7 @@ import numpy as np
 
 from hybridnest.constants import COLLISION_MARGIN
 from hybridnest.instance import Instance
-from hybridnest.layout import Layout, copy_boxes, layout_cost
-from hybridnest.geometry import rotate
+from hybridnest.layout import Layout, copy_boxes, layout_cost, rotated_box
 from hybridnest.nfp_cache import NFPCache
 from hybridnest.verify import _point_segment_d2, layout_problems
 
@@ -38,6 +37,7 @@ LOCAL_SAMPLES = 20      # ... and near the copy's current pose (LOCAL_SPREAD x t
 LOCAL_SPREAD = 0.05
 REFINE_ROUNDS = 12      # coordinate descent after sampling, step halved when stuck
 REFINE_STEP = 0.01      # first step, x the box size
+REFINE_DIRECTIONS = np.array([[1, 0], [-1, 0], [0, 1], [0, -1]])   # the steps tried each round
 ROTATE_SHARE = 0.25     # copy moves that also try one other rotation
 
 
@@ -123,9 +123,9 @@ class Overlaps:
 
 def _translation_range(inst: Instance, c: int, rot: float, box: np.ndarray) -> np.ndarray | None:
     """[tx0, ty0, tx1, ty1]: where copy c's reference point may go so it stays inside `box`."""
-    outline = rotate(inst.items[inst.copies[c]].outline, rot)
-    lo = box[:2] - outline.min(0)
-    hi = box[2:] - outline.max(0)
+    own = rotated_box(inst, inst.copies[c], rot)
+    lo = box[:2] - own[:2]
+    hi = box[2:] - own[2:]
     if (hi < lo).any():
         return None
     return np.concatenate([lo, hi])
@@ -156,7 +156,7 @@ def _best_pose(ov: Overlaps, c: int, rot: float, box: np.ndarray, rng: np.random
     for _ in range(REFINE_ROUNDS):
         if best_e <= 0:
             break
-        moves = np.clip(best_t + np.array([[1, 0], [-1, 0], [0, 1], [0, -1]]) * step, lo, hi)
+        moves = np.clip(best_t + REFINE_DIRECTIONS * step, lo, hi)
         e, d = score(moves)
         k = int(np.argmin(e))
         if e[k] < best_e:
