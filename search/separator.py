@@ -39,6 +39,9 @@ REFINE_ROUNDS = 12      # coordinate descent after sampling, step halved when st
 REFINE_STEP = 0.01      # first step, x the box size
 REFINE_DIRECTIONS = np.array([[1, 0], [-1, 0], [0, 1], [0, -1]])   # the steps tried each round
 ROTATE_SHARE = 0.25     # copy moves that also try one other rotation
+FIT_TRIES = 8           # rotations drawn for a copy that fits the shrunk box on none of its axes
+SWAP_SHARE = 0.3        # compressions that first swap two large copies (sparrow's disruption)
+LARGE_SHARE = 0.75      # large copies: the biggest ones holding this share of the area
 
 
 @numba.njit(cache=True)
@@ -169,14 +172,24 @@ def _best_pose(ov: Overlaps, c: int, rot: float, box: np.ndarray, rng: np.random
 def separate(inst: Instance, cache: NFPCache, rotations: RotationProposal, layout: Layout,
              box: np.ndarray, rng: np.random.Generator,
              should_stop: Callable[[], bool]) -> tuple[Layout | None, int]:
-    """Push every copy inside `box`, then move colliding copies inside it until none collide
-    (the layout) or the strikes run out (None, also when a copy cannot fit the box); also
-    returns the number of copy moves made."""
+    """Push every copy inside `box` (turning one that spans it), then move colliding copies
+    inside it until none collide (the layout) or the strikes run out (None, also when a copy
+    fits the box at no rotation tried); also returns the number of copy moves made."""
     layout = layout.copy()
     for c in range(len(inst.copies)):
-        span = _translation_range(inst, c, float(layout.rotation[c]), box)
+        rot = float(layout.rotation[c])
+        span = _translation_range(inst, c, rot, box)
+        if span is None:   # it spans the box: turn it onto one of its own axes, or draw
+            k = inst.copies[c]
+            turns = [*rng.permutation(rotations.aligned[k]),
+                     *(rotations.draw(k, rot, rng) for _ in range(FIT_TRIES))]
+            for rot in map(float, turns):
+                span = _translation_range(inst, c, rot, box)
+                if span is not None:
+                    break
         if span is None:
             return None, 0
+        layout.rotation[c] = rot
         layout.translation[c] = np.clip(layout.translation[c], span[:2], span[2:])
     ov = Overlaps(inst, cache, layout)
     best_total, best, best_depth = ov.total(), ov.layout.copy(), ov.depth.copy()
@@ -223,6 +236,26 @@ def shrinkable_axes(inst: Instance, box: np.ndarray) -> list[int]:
     return axes
 
 
+def _swap_large(inst: Instance, layout: Layout, boxes: np.ndarray, rng: np.random.Generator) -> None:
+    """Swap the poses of two large copies of different items, centre for centre (sparrow's
+    disruption): a new structure for the separator to resolve."""
+    area = np.array([inst.items[k].area for k in inst.copies])
+    order = np.argsort(-area)
+    cut = np.searchsorted(np.cumsum(area[order]), LARGE_SHARE * area.sum())
+    large = order[:cut + 1]
+    a = int(rng.choice(large))
+    others = [c for c in large if inst.copies[c] != inst.copies[a]] or \
+             [c for c in range(len(inst.copies)) if inst.copies[c] != inst.copies[a]]
+    if not others:
+        return
+    b = int(rng.choice(others))
+    # each keeps its rotation: always allowed, and its NFPs stay cached
+    centre = (boxes[:, :2] + boxes[:, 2:]) / 2
+    shift = centre[b] - centre[a]
+    layout.translation[a] += shift
+    layout.translation[b] -= shift
+
+
 def compress(inst: Instance, cache: NFPCache, rotations: RotationProposal, layout: Layout,
              cost: float, ratio: float, rng: np.random.Generator,
              should_stop: Callable[[], bool]) -> tuple[tuple[Layout, float] | None, int]:
@@ -245,6 +278,9 @@ def compress(inst: Instance, cache: NFPCache, rotations: RotationProposal, layou
     shrunk = box.copy()
     shrunk[2 + axis] -= delta
     out = layout.copy()
+    if rng.random() < SWAP_SHARE:
+        _swap_large(inst, out, boxes, rng)
+        boxes = copy_boxes(inst, out)
     out.translation[(boxes[:, axis] + boxes[:, 2 + axis]) / 2 > cut, axis] -= delta
     separated, moves = separate(inst, cache, rotations, out, shrunk, rng, should_stop)
     if separated is None or layout_problems(inst, separated):

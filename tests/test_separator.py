@@ -8,12 +8,12 @@ from hypothesis import strategies as st
 
 from hybridnest import load_instance
 from hybridnest.construct import construct
-from hybridnest.layout import Layout, bounding_box, layout_cost
+from hybridnest.layout import Layout, bounding_box, copy_boxes, layout_cost
 from hybridnest.nfp_cache import NFPCache
 from hybridnest.verify import layout_problems
 from search.config import SearchConfig
 from search.proposals import RotationProposal
-from search.separator import Overlaps, compress, separate, shrinkable_axes
+from search.separator import Overlaps, _swap_large, compress, separate, shrinkable_axes
 
 from conftest import EXAMPLES, star
 
@@ -60,6 +60,33 @@ def test_separate_resolves_overlapping_copies_inside_the_box():
     assert layout_problems(inst, out) == []
     b = bounding_box(inst, out)
     assert (b[:2] >= box[:2] - 1e-9).all() and (b[2:] <= box[2:] + 1e-9).all()
+
+
+def test_a_copy_spanning_the_shrunk_box_is_turned_to_fit():
+    # a 20 x 2 bar lying across a 10 x 25 box: it fits only turned (free rotation)
+    bar = [[0, 0], [20, 0], [20, 2], [0, 2]]
+    inst = load_instance({"items": [{"outline": bar}, {"outline": [[0, 0], [4, 0], [4, 4], [0, 4]]}]})
+    cache = NFPCache(inst)
+    rotations = RotationProposal(inst, SearchConfig())
+    layout = Layout(np.zeros(2), np.array([[0.0, 0.0], [0.0, 10.0]]))
+    box = np.array([0.0, 0.0, 10.0, 25.0])
+    out, _ = separate(inst, cache, rotations, layout, box, np.random.default_rng(0), lambda: False)
+    assert out is not None and layout_problems(inst, out) == []
+    b = bounding_box(inst, out)
+    assert (b[:2] >= box[:2] - 1e-9).all() and (b[2:] <= box[2:] + 1e-9).all()
+
+
+def test_swap_moves_two_large_copies_of_different_items_centre_for_centre():
+    inst, _, _, rng, layout = constructed(EXAMPLES / "pcb8.json", 1)
+    boxes = copy_boxes(inst, layout)
+    out = layout.copy()
+    _swap_large(inst, out, boxes, rng)
+    moved = np.flatnonzero((out.translation != layout.translation).any(axis=1))
+    assert len(moved) == 2 and inst.copies[moved[0]] != inst.copies[moved[1]]
+    centre = (boxes[:, :2] + boxes[:, 2:]) / 2
+    after = copy_boxes(inst, out)
+    assert np.allclose((after[moved, :2] + after[moved, 2:]) / 2, centre[moved[::-1]])
+    assert (out.rotation == layout.rotation).all()
 
 
 def test_compression_returns_valid_smaller_layouts_or_nothing():
