@@ -9,6 +9,8 @@ weighted overlap inside the shrunk box, and the weights of pairs that keep colli
 local search, as in sparrow). The overlap of a pair is its penetration depth, the distance from
 the moving copy's reference point to the boundary of the pair's no-fit polygon when it lies
 inside: the shortest translation that separates them, exact, and free with the NFP cache.
+A share of the compressions also swaps two large copies first (sparrow's disruption of its
+exploration phase), so compression reaches new structures, not only tighter ones.
 """
 
 from __future__ import annotations
