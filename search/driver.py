@@ -153,7 +153,8 @@ def run_worker(inst: Instance, seed: int, worker: int, budget_s: float | None, m
                 # sparrow's exploration on the episode's layout: shrink its box, separate
                 name, started = "compress", time.perf_counter()
                 ratio = cfg.compress_ratio * COMPRESS_RANGE ** -rng.random()
-                step, made = compress(inst, cache, rotations, ep.layout, ep.cost, ratio, rng, out_of_budget)
+                step, made = compress(inst, cache, rotations, ep.layout, ep.cost, ratio, rng, out_of_budget,
+                                      cfg.compress_swap)
                 spent["s"] += time.perf_counter() - started
                 spent["moves"] += made
                 if made == 0:

@@ -9,8 +9,8 @@ weighted overlap inside the shrunk box, and the weights of pairs that keep colli
 local search, as in sparrow). The overlap of a pair is its penetration depth, the distance from
 the moving copy's reference point to the boundary of the pair's no-fit polygon when it lies
 inside: the shortest translation that separates them, exact, and free with the NFP cache.
-A share of the compressions also swaps two large copies first (sparrow's disruption of its
-exploration phase), so compression reaches new structures, not only tighter ones.
+A share of the compressions can also swap two large copies first (sparrow's disruption of its
+exploration phase; `SearchConfig.compress_swap`, off by default: it lost on P8 at 0.3).
 """
 
 from __future__ import annotations
@@ -42,7 +42,6 @@ REFINE_STEP = 0.01      # first step, x the box size
 REFINE_DIRECTIONS = np.array([[1, 0], [-1, 0], [0, 1], [0, -1]])   # the steps tried each round
 ROTATE_SHARE = 0.25     # copy moves that also try one other rotation
 FIT_TRIES = 8           # rotations drawn for a copy that fits the shrunk box on none of its axes
-SWAP_SHARE = 0.3        # compressions that first swap two large copies (sparrow's disruption)
 LARGE_SHARE = 0.75      # large copies: the biggest ones holding this share of the area
 
 
@@ -260,9 +259,10 @@ def _swap_large(inst: Instance, layout: Layout, boxes: np.ndarray, rng: np.rando
 
 def compress(inst: Instance, cache: NFPCache, rotations: RotationProposal, layout: Layout,
              cost: float, ratio: float, rng: np.random.Generator,
-             should_stop: Callable[[], bool]) -> tuple[tuple[Layout, float] | None, int]:
+             should_stop: Callable[[], bool], swap: float = 0.0) -> tuple[tuple[Layout, float] | None, int]:
     """Take a slice of `ratio` x the box's extent out of one shrinkable axis at a random
-    position, shift the copies whose centre lies beyond it in, and separate. Returns ((layout,
+    position, shift the copies whose centre lies beyond it in (with probability `swap`, swap two
+    large copies first), and separate. Returns ((layout,
     panel cost) or None when it failed or is not cheaper, copy moves made: 0 when there is no
     pair to separate or no axis can shrink)."""
     n = len(inst.copies)
@@ -280,7 +280,7 @@ def compress(inst: Instance, cache: NFPCache, rotations: RotationProposal, layou
     shrunk = box.copy()
     shrunk[2 + axis] -= delta
     out = layout.copy()
-    if rng.random() < SWAP_SHARE:
+    if swap > 0 and rng.random() < swap:
         _swap_large(inst, out, boxes, rng)
         boxes = copy_boxes(inst, out)
     out.translation[(boxes[:, axis] + boxes[:, 2 + axis]) / 2 > cut, axis] -= delta
