@@ -15,6 +15,7 @@ exploration phase; `SearchConfig.compress_swap`, off by default: it lost on P8 a
 
 from __future__ import annotations
 
+from itertools import chain
 from typing import Callable
 
 import numba
@@ -178,12 +179,13 @@ def separate(inst: Instance, cache: NFPCache, rotations: RotationProposal, layou
     fits the box at no rotation tried); also returns the number of copy moves made."""
     layout = layout.copy()
     for c in range(len(inst.copies)):
-        rot = float(layout.rotation[c])
+        rot = current = float(layout.rotation[c])
         span = _translation_range(inst, c, rot, box)
         if span is None:   # it spans the box: turn it onto one of its own axes, or draw
             k = inst.copies[c]
-            turns = [*rng.permutation(rotations.aligned[k]),
-                     *(rotations.draw(k, rot, rng) for _ in range(FIT_TRIES))]
+            # drawn lazily: a draw may remember a new angle, whose NFPs the search then computes
+            turns = chain(rng.permutation(rotations.aligned[k]),
+                          (rotations.draw(k, current, rng) for _ in range(FIT_TRIES)))
             for rot in map(float, turns):
                 span = _translation_range(inst, c, rot, box)
                 if span is not None:
@@ -262,9 +264,8 @@ def compress(inst: Instance, cache: NFPCache, rotations: RotationProposal, layou
              should_stop: Callable[[], bool], swap: float = 0.0) -> tuple[tuple[Layout, float] | None, int]:
     """Take a slice of `ratio` x the box's extent out of one shrinkable axis at a random
     position, shift the copies whose centre lies beyond it in (with probability `swap`, swap two
-    large copies first), and separate. Returns ((layout,
-    panel cost) or None when it failed or is not cheaper, copy moves made: 0 when there is no
-    pair to separate or no axis can shrink)."""
+    large copies first), and separate. Returns ((layout, panel cost) or None when it failed or
+    is not cheaper, copy moves made: 0 when there is no pair to separate or no axis can shrink)."""
     n = len(inst.copies)
     if n < 2:
         return None, 0

@@ -109,13 +109,12 @@ def test_only_axes_that_make_the_panel_cheaper_are_shrunk():
     box = np.array([0.0, 0.0, 20.0, 10.0])
     free = load_instance({"items": [square]})
     strip = load_instance({"items": [square], "panel": {"height": 30}})
-    padded_kit = {"items": [square], "panel": {"min_width": 100, "min_height": 100}}
-    padded = load_instance(padded_kit)
+    padded, cache, rotations, rng, layout = constructed(
+        {"items": [square], "panel": {"min_width": 100, "min_height": 100}}, 0)
     tall = load_instance({"items": [square], "panel": {"min_height": 100}})
     assert shrinkable_axes(free, box) == [0, 1]
     assert shrinkable_axes(strip, box) == [0]
     assert shrinkable_axes(padded, box) == []
     assert shrinkable_axes(tall, box) == [0]
-    padded, cache, rotations, rng, layout = constructed(padded_kit, 0)
     assert compress(padded, cache, rotations, layout, layout_cost(padded, layout), 0.01, rng,
                     lambda: False) == (None, 0)
