@@ -11,6 +11,7 @@ class SearchConfig:
     elite_fraction: float = 0.001   # the seed: best 0.1 % of the layouts seen ...
     elite_min: int = 8              # ... but never fewer than this
     elite_rate: float = 0.3         # the seed: 30 % of episode starts resample the elite buffer
+    final_share: float = 0.2        # the last part of the budget starts every episode from the best layout
     boundary_pick: float = 0.6      # share of moves that pick a copy on the bounding box's edge
     ruin_rate: float = 0.2          # share of moves that lift and reinsert 2..ruin_max copies
     ruin_max: int = 3

@@ -6,8 +6,10 @@ not raise the panel cost, and compressions (search/separator.py: shrink the box,
 overlaps) for a share of the time, kept when they succeed: a memetic mix, relocation explores
 structures and compression tightens each episode's. With a policy (`SearchConfig.policy`),
 `policy_episodes` episodes advance in lock-step and a share of their moves comes from the
-policy, batched. Episode results feed the elite buffer. Stops at the deadline, after a fixed
-number of moves (deterministic runs), or when told to.
+policy, batched. Episode results feed the elite buffer; in the last `final_share` of the budget
+every episode starts from its best (which holds the other workers' best too), as sparrow ends
+with a compression phase on its best layout. Stops at the deadline, after a fixed number of
+moves (deterministic runs), or when told to.
 """
 
 from __future__ import annotations
@@ -96,8 +98,16 @@ def run_worker(inst: Instance, seed: int, worker: int, budget_s: float | None, m
             return True
         return (deadline is not None and time.perf_counter() >= deadline) or hooks.should_stop()
 
+    def in_final_phase() -> bool:
+        """The last `final_share` of the budget (of the moves in a fixed-move run)."""
+        if moves is not None:
+            return res.moves >= (1 - cfg.final_share) * moves
+        return deadline is not None and time.perf_counter() >= deadline - cfg.final_share * budget_s
+
     def begin() -> Episode:
-        if len(elite) and rng.random() < cfg.elite_rate or (res.episodes == 0 and len(elite)):
+        if len(elite) and in_final_phase():   # sparrow's compression phase: intensify the best
+            layout = elite.best()[1].copy()
+        elif len(elite) and rng.random() < cfg.elite_rate or (res.episodes == 0 and len(elite)):
             layout = elite.sample(rng)
         else:
             layout = construct(inst, cache, rotations.draw, rng)

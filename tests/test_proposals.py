@@ -54,3 +54,19 @@ def test_whole_layout_turns_to_its_minimum_rectangle():
     turned = best_whole_rotation(inst, lay)
     assert occupancy(inst, lay) < 0.6
     assert occupancy(inst, turned) > 0.999
+
+
+@pytest.mark.parametrize("final_share, constructs", [(0.0, True), (1.0, False)])
+def test_final_phase_starts_every_episode_from_the_best(monkeypatch, final_share, constructs):
+    import search.driver as driver
+
+    inst = load_instance(EXAMPLES / "pcb4.json")
+    cfg = SearchConfig(final_share=final_share, elite_rate=0.0, episode_moves=5, compress_share=0.0)
+    warm = construct(inst, NFPCache(inst), RotationProposal(inst, cfg).draw, np.random.default_rng(1))
+    built = []
+    real = driver.construct
+    monkeypatch.setattr(driver, "construct", lambda *a: built.append(1) or real(*a))
+    res = driver.run_worker(inst, seed=0, worker=0, budget_s=None, moves=60, cfg=cfg, warm=warm)
+    assert res.episodes >= 10
+    assert bool(built) == constructs   # elite_rate 0: only the final phase keeps episodes on the best
+    assert res.occupancy >= inst.total_area / layout_cost(inst, warm) * (1 - 1e-12)
