@@ -49,6 +49,8 @@ class SearchConfig:
             raise ValueError(f"policy_accept must be 'improve' or 'always', got {cfg.policy_accept!r}")
         if cfg.policy_server not in ("auto", "on", "off"):
             raise ValueError(f"policy_server must be 'auto', 'on' or 'off', got {cfg.policy_server!r}")
+        if not 0 <= cfg.final_share <= 1:
+            raise ValueError(f"final_share must be in [0, 1], got {cfg.final_share!r}")
         if not 0 <= cfg.policy_mix <= 1 or cfg.policy_temperature <= 0 or cfg.policy_episodes < 1:
             raise ValueError("policy_mix must be in [0, 1], policy_temperature > 0, policy_episodes >= 1")
         return cfg
