@@ -241,7 +241,7 @@ def shrinkable_axes(inst: Instance, box: np.ndarray) -> list[int]:
 
 def _swap_large(inst: Instance, layout: Layout, boxes: np.ndarray, rng: np.random.Generator) -> None:
     """Swap the poses of two large copies of different items, centre for centre (sparrow's
-    disruption): a new structure for the separator to resolve."""
+    disruption): a new structure for the separator to resolve. `boxes` (copy_boxes) follow."""
     area = np.array([inst.items[k].area for k in inst.copies])
     order = np.argsort(-area)
     cut = np.searchsorted(np.cumsum(area[order]), LARGE_SHARE * area.sum())
@@ -257,6 +257,8 @@ def _swap_large(inst: Instance, layout: Layout, boxes: np.ndarray, rng: np.rando
     shift = centre[b] - centre[a]
     layout.translation[a] += shift
     layout.translation[b] -= shift
+    boxes[a] += np.tile(shift, 2)
+    boxes[b] -= np.tile(shift, 2)
 
 
 def compress(inst: Instance, cache: NFPCache, rotations: RotationProposal, layout: Layout,
@@ -283,7 +285,6 @@ def compress(inst: Instance, cache: NFPCache, rotations: RotationProposal, layou
     out = layout.copy()
     if swap > 0 and rng.random() < swap:
         _swap_large(inst, out, boxes, rng)
-        boxes = copy_boxes(inst, out)
     out.translation[(boxes[:, axis] + boxes[:, 2 + axis]) / 2 > cut, axis] -= delta
     separated, moves = separate(inst, cache, rotations, out, shrunk, rng, should_stop)
     if separated is None or layout_problems(inst, separated):

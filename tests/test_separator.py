@@ -79,13 +79,14 @@ def test_a_copy_spanning_the_shrunk_box_is_turned_to_fit():
 def test_swap_moves_two_large_copies_of_different_items_centre_for_centre():
     inst, _, _, rng, layout = constructed(EXAMPLES / "pcb8.json", 1)
     boxes = copy_boxes(inst, layout)
+    centre = (boxes[:, :2] + boxes[:, 2:]) / 2
     out = layout.copy()
     _swap_large(inst, out, boxes, rng)
     moved = np.flatnonzero((out.translation != layout.translation).any(axis=1))
     assert len(moved) == 2 and inst.copies[moved[0]] != inst.copies[moved[1]]
-    centre = (boxes[:, :2] + boxes[:, 2:]) / 2
     after = copy_boxes(inst, out)
     assert np.allclose((after[moved, :2] + after[moved, 2:]) / 2, centre[moved[::-1]])
+    assert np.allclose(boxes, after)   # the boxes it was given follow the swap
     assert (out.rotation == layout.rotation).all()
 
 
