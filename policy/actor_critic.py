@@ -1,6 +1,6 @@
 """The two-stage actor-critic on top of the PoT (seed §CORL "Neural Architecture", DESIGN §5).
 
-    h_i = MLP([CLS_i, step, best occupancy])                      per polygon
+    h_i = CLS_i + MLP([CLS_i, step, best occupancy])              per polygon (residual: ours)
     V   = MLP_critic([h_1 .. h_N padded, step, best occupancy])
     stage 1: item logits = MLP_item(h_i); rotation logits = MLP_rot(h_i) (720 relative bins,
              predicted for every polygon, sampled from the chosen one's)
@@ -22,6 +22,7 @@ from torch.distributions import Categorical
 from .pot import ModelConfig, PatchEmbedding, PolygonsTransformer, cyclic_fourier, encoder_stack, mlp
 
 NEG = -1e9   # logit of a masked choice
+ACTOR_OUT_GAIN = 0.01
 NFP_KEYS = ("nfp_points", "nfp_hole", "nfp_position", "nfp_length", "nfp_valid")
 
 
@@ -38,22 +39,24 @@ class ActorCritic(nn.Module):
         d, hidden, layers = cfg.embed_dim, cfg.mlp_hidden, cfg.mlp_layers
         self.pot = PolygonsTransformer(cfg)
         self.represent = mlp([d + cfg.scalars] + [hidden] * (layers - 1) + [d])
-        self.item_head = mlp([d] + [hidden] * (layers - 1) + [1])
-        self.rotation_head = mlp([d] + [hidden] * (layers - 1) + [cfg.rotation_bins])
+        # actor outputs start near uniform (CleanRL: gain 0.01), the critic's at gain 1
+        self.item_head = mlp([d] + [hidden] * (layers - 1) + [1], out_gain=ACTOR_OUT_GAIN)
+        self.rotation_head = mlp([d] + [hidden] * (layers - 1) + [cfg.rotation_bins], out_gain=ACTOR_OUT_GAIN)
         self.critic = mlp([cfg.critic_polygons * d + cfg.scalars, *cfg.critic_hidden, 1])
         self.nfp_embed = PatchEmbedding(cfg)
         self.nfp_kind = nn.Embedding(2, d)        # exterior boundary / hole (free pocket)
         self.token_kind = nn.Embedding(3, d)      # rotation token / polygon / chosen polygon
         self.rotation_embed = nn.Linear(2 * cfg.fourier_bands, d)
         self.stage2_encoder = encoder_stack(cfg, cfg.stage2_blocks)
-        self.place_head = nn.Linear(d, cfg.subregions)
+        self.place_head = mlp([d, cfg.subregions], out_gain=ACTOR_OUT_GAIN)[0]
 
     # -- shared representation -----------------------------------------------------------
     def represent_polygons(self, contours: torch.Tensor, mask: torch.Tensor, scalars: torch.Tensor) -> torch.Tensor:
         """contours (B, N, P, 2), mask (B, N) bool, scalars (B, 2) -> h (B, N, D)."""
         cls = self.pot(contours, mask)
         s = scalars[:, None, :].expand(-1, cls.shape[1], -1)
-        return self.represent(torch.cat([cls, s], dim=-1))
+        h = self.represent(torch.cat([cls, s], dim=-1))
+        return cls + h if self.cfg.residual else h
 
     def value(self, h: torch.Tensor, mask: torch.Tensor, scalars: torch.Tensor) -> torch.Tensor:
         b, n, d = h.shape

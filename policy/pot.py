@@ -39,6 +39,9 @@ class ModelConfig:
     critic_hidden: tuple[int, ...] = (256, 128, 128, 128)
     critic_polygons: int = 8        # the critic flattens h_1..h_N, zero-padded to this many
     scalars: int = 2                # normalized step, best occupancy so far
+    residual: bool = True           # h_i = CLS_i + MLP([CLS_i, step, best]); without it the 5-layer
+                                    # MLP shrank the polygons' differences ~100x and the item head
+                                    # was uniform (policy/checkpoints/README.md)
 
     def to_dict(self) -> dict:
         d = asdict(self)
@@ -48,18 +51,25 @@ class ModelConfig:
     @classmethod
     def from_dict(cls, d: dict) -> "ModelConfig":
         names = {f.name for f in fields(cls)}
-        d = {k: v for k, v in d.items() if k in names}
+        d = {"residual": False, **{k: v for k, v in d.items() if k in names}}  # saved before it existed
         if "critic_hidden" in d:
             d["critic_hidden"] = tuple(d["critic_hidden"])
         return cls(**d)
 
 
-def mlp(sizes: list[int]) -> nn.Sequential:
-    """Linear layers with GELU between them (none after the last)."""
+def mlp(sizes: list[int], out_gain: float = 1.0) -> nn.Sequential:
+    """Linear layers with GELU between them (none after the last), initialised as in CleanRL's
+    `layer_init` (orthogonal, gain sqrt 2 on hidden layers, `out_gain` on the last, zero bias):
+    PyTorch's default init shrinks activations at every layer of a deep narrow MLP, so a 5-layer
+    head starts blind to its input (item-head gradients 1e4x smaller, measured)."""
     mods: list[nn.Module] = []
     for k in range(len(sizes) - 1):
-        mods.append(nn.Linear(sizes[k], sizes[k + 1]))
-        if k < len(sizes) - 2:
+        last = k == len(sizes) - 2
+        layer = nn.Linear(sizes[k], sizes[k + 1])
+        nn.init.orthogonal_(layer.weight, out_gain if last else math.sqrt(2))
+        nn.init.zeros_(layer.bias)
+        mods.append(layer)
+        if not last:
             mods.append(nn.GELU())
     return nn.Sequential(*mods)
 

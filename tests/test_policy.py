@@ -119,6 +119,28 @@ def test_vec_env_workers_match_in_process():
         b.close()
 
 
+def test_a_fresh_model_tells_the_polygons_apart(model):
+    """The per-polygon representation keeps the PoT's differences between polygons (residual)
+    and the item head's last hidden layer sees them (orthogonal init): with PyTorch's default
+    init both shrank ~100x and the item head stayed uniform through training."""
+    env = NestingEnv(10)
+    ob = observation_batch([env.reset(star_kit(6, 3), 0)])
+    with torch.no_grad():
+        cls = model.pot(ob["contours"], ob["mask"])
+        h = model.represent_polygons(ob["contours"], ob["mask"], ob["scalars"])
+        features = model.item_head[:-1](h)
+    spread = lambda t: float(t[0].std(dim=0).mean())  # across the polygons of the layout
+    assert spread(h) >= 0.5 * spread(cls) and spread(features) >= 0.1 * spread(cls)
+
+
+def test_configs_saved_before_the_residual_load_without_it():
+    from policy.pot import ModelConfig
+
+    old = ModelConfig().to_dict()
+    del old["residual"]
+    assert ModelConfig.from_dict(old).residual is False and ModelConfig.from_dict(ModelConfig().to_dict()).residual
+
+
 def test_checkpoint_round_trip(model, tmp_path):
     env = NestingEnv(10)
     ob = observation_batch([env.reset(star_kit(3, 4), 0)])
