@@ -45,7 +45,9 @@ def copy_boxes(inst: Instance, layout: Layout) -> np.ndarray:
     """(n, 4) boxes [xmin, ymin, xmax, ymax] of the placed outlines."""
     out = np.empty((len(layout.rotation), 4))
     for c, k in enumerate(inst.copies):
-        out[c] = rotated_box(inst, k, float(layout.rotation[c])) + np.tile(layout.translation[c], 2)
+        out[c] = rotated_box(inst, k, float(layout.rotation[c]))
+        out[c, 0::2] += layout.translation[c, 0]
+        out[c, 1::2] += layout.translation[c, 1]
     return out
 
 

@@ -66,20 +66,46 @@ def _inside(px, py, ring):
     return inside
 
 
-def _any_in_material(points: np.ndarray, rings: list[np.ndarray]) -> bool:
-    for p in points:
-        if _inside(p[0], p[1], rings[0]) and not any(_inside(p[0], p[1], h) for h in rings[1:]):
-            return True
+@numba.njit(cache=True)
+def _any_in_packed_material(points, outline, holes, starts):
+    """`_any_in_material` on holes packed into one array (hole k: holes[starts[k]:starts[k+1]])."""
+    for p in range(points.shape[0]):
+        px, py = points[p, 0], points[p, 1]
+        if _inside(px, py, outline):
+            in_hole = False
+            for k in range(starts.shape[0] - 1):
+                if _inside(px, py, holes[starts[k]:starts[k + 1]]):
+                    in_hole = True
+                    break
+            if not in_hole:
+                return True
     return False
 
 
-def _probes(ring: np.ndarray, eps: float) -> np.ndarray:
+def _any_in_material(points: np.ndarray, rings: list[np.ndarray]) -> bool:
+    """Does any point lie strictly inside the material of `rings` (outline, then holes)?"""
+    holes = rings[1:]
+    packed = np.vstack(holes) if holes else np.empty((0, 2))
+    starts = np.cumsum([0] + [len(h) for h in holes]).astype(np.int64)
+    return _any_in_packed_material(np.ascontiguousarray(points, dtype=np.float64),
+                                   np.ascontiguousarray(rings[0], dtype=np.float64), packed, starts)
+
+
+@numba.njit(cache=True)
+def _probes(ring, eps):
     """The vertices, and points just inside the ring at each edge midpoint: with no crossing
     edges, a pair overlaps exactly when one of these lies inside the other's material (even
     for identical outlines stacked on each other, whose vertices all sit on the boundary)."""
-    d = np.roll(ring, -1, axis=0) - ring
-    inward = np.column_stack([-d[:, 1], d[:, 0]]) / np.maximum(np.hypot(d[:, 0], d[:, 1]), 1e-300)[:, None]
-    return np.vstack([ring, ring + d / 2 + eps * inward])  # ring is CCW: left is inside
+    n = ring.shape[0]
+    out = np.empty((2 * n, 2))
+    for i in range(n):
+        dx, dy = ring[(i + 1) % n, 0] - ring[i, 0], ring[(i + 1) % n, 1] - ring[i, 1]
+        length = max(math.hypot(dx, dy), 1e-300)
+        out[i, 0], out[i, 1] = ring[i, 0], ring[i, 1]
+        # ring is CCW: left is inside
+        out[n + i, 0] = ring[i, 0] + dx / 2 - eps * dy / length
+        out[n + i, 1] = ring[i, 1] + dy / 2 + eps * dx / length
+    return out
 
 
 def pair_problem(a: list[np.ndarray], b: list[np.ndarray], spacing: float, tol: float) -> str | None:
@@ -92,7 +118,8 @@ def pair_problem(a: list[np.ndarray], b: list[np.ndarray], spacing: float, tol: 
                 return "outlines cross"
             if spacing > 0 and d2 < need:
                 return f"closer than the spacing ({math.sqrt(d2):.6g} < {spacing:g})"
-    if _any_in_material(_probes(b[0], tol), a) or _any_in_material(_probes(a[0], tol), b):
+    if (_any_in_material(_probes(np.ascontiguousarray(b[0], dtype=np.float64), tol), a)
+            or _any_in_material(_probes(np.ascontiguousarray(a[0], dtype=np.float64), tol), b)):
         return "one overlaps the inside of the other"
     return None
 
