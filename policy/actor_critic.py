@@ -19,7 +19,7 @@ import torch
 from torch import nn
 from torch.distributions import Categorical
 
-from .pot import ModelConfig, PatchEmbedding, PolygonsTransformer, cyclic_fourier, encoder_stack, mlp
+from .pot import ModelConfig, PatchEmbedding, PolygonsTransformer, cyclic_fourier, encoder_stack, linear, mlp
 
 NEG = -1e9   # logit of a masked choice
 ACTOR_OUT_GAIN = 0.01
@@ -48,7 +48,7 @@ class ActorCritic(nn.Module):
         self.token_kind = nn.Embedding(3, d)      # rotation token / polygon / chosen polygon
         self.rotation_embed = nn.Linear(2 * cfg.fourier_bands, d)
         self.stage2_encoder = encoder_stack(cfg, cfg.stage2_blocks)
-        self.place_head = mlp([d, cfg.subregions], out_gain=ACTOR_OUT_GAIN)[0]
+        self.place_head = linear(d, cfg.subregions, ACTOR_OUT_GAIN)
 
     # -- shared representation -----------------------------------------------------------
     def represent_polygons(self, contours: torch.Tensor, mask: torch.Tensor, scalars: torch.Tensor) -> torch.Tensor:

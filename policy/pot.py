@@ -57,18 +57,24 @@ class ModelConfig:
         return cls(**d)
 
 
+def linear(n_in: int, n_out: int, gain: float) -> nn.Linear:
+    """A linear layer initialised as in CleanRL's `layer_init`: orthogonal weights of `gain`,
+    zero bias."""
+    layer = nn.Linear(n_in, n_out)
+    nn.init.orthogonal_(layer.weight, gain)
+    nn.init.zeros_(layer.bias)
+    return layer
+
+
 def mlp(sizes: list[int], out_gain: float = 1.0) -> nn.Sequential:
-    """Linear layers with GELU between them (none after the last), initialised as in CleanRL's
-    `layer_init` (orthogonal, gain sqrt 2 on hidden layers, `out_gain` on the last, zero bias):
-    PyTorch's default init shrinks activations at every layer of a deep narrow MLP, so a 5-layer
-    head starts blind to its input (item-head gradients 1e4x smaller, measured)."""
+    """Linear layers with GELU between them (none after the last); hidden layers at gain sqrt 2,
+    the last at `out_gain` (CleanRL). PyTorch's default init shrinks activations at every layer
+    of a deep narrow MLP, so a 5-layer head started blind to its input (item-head gradients
+    1e4x smaller, measured)."""
     mods: list[nn.Module] = []
     for k in range(len(sizes) - 1):
         last = k == len(sizes) - 2
-        layer = nn.Linear(sizes[k], sizes[k + 1])
-        nn.init.orthogonal_(layer.weight, out_gain if last else math.sqrt(2))
-        nn.init.zeros_(layer.bias)
-        mods.append(layer)
+        mods.append(linear(sizes[k], sizes[k + 1], out_gain if last else math.sqrt(2)))
         if not last:
             mods.append(nn.GELU())
     return nn.Sequential(*mods)
