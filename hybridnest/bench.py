@@ -74,12 +74,14 @@ def kit_files(paths: list[str]) -> list[Path]:
 
 
 def git_commit() -> str:
-    """The code a run uses: HEAD's short hash, "+dirty" when tracked files differ from it."""
+    """The code a run uses: HEAD's short hash, "+dirty" when tracked files differ from it (the
+    results under benchmarks/results/ do not count: a run appends to a committed CSV)."""
     here = Path(__file__).parent
     try:
         head = subprocess.run(["git", "rev-parse", "--short", "HEAD"], capture_output=True, text=True,
                               cwd=here, timeout=10).stdout.strip()
-        dirty = subprocess.run(["git", "status", "--porcelain", "--untracked-files=no"], capture_output=True,
+        dirty = subprocess.run(["git", "status", "--porcelain", "--untracked-files=no", "--", ":(top)",
+                                ":(top,exclude)benchmarks/results"], capture_output=True,
                                text=True, cwd=here, timeout=10).stdout.strip()
     except (OSError, subprocess.SubprocessError):
         return ""
