@@ -86,6 +86,26 @@ def _search_config(path: str | None):
         raise InputError(f"{path}: {e}") from None
 
 
+def _train_overrides(path: str | None) -> dict:
+    """The policy.ppo.Args fields a train --config JSON file sets (none without one)."""
+    from dataclasses import fields
+
+    from policy.ppo import Args
+
+    if not path:
+        return {}
+    try:
+        d = json.loads(Path(path).read_text())
+    except (OSError, json.JSONDecodeError) as e:
+        raise InputError(f"{path}: cannot read the config: {e}") from None
+    if not isinstance(d, dict):
+        raise InputError(f"{path}: the config must be a JSON object of training arguments")
+    unknown = sorted(set(d) - {f.name for f in fields(Args)})
+    if unknown:
+        raise InputError(f"{path}: unknown training argument {unknown[0]!r}")
+    return d
+
+
 def _cmd_solve(args) -> int:
     from .api import solve
     from .solution import load_solution
@@ -275,6 +295,9 @@ def _cmd_train(args) -> int:
     except ImportError as e:
         raise InputError(f"training needs torch: {e}") from None
     out = Path(args.out)
+    overrides = _train_overrides(args.config)
+    if args.resume and overrides:
+        raise InputError("--config sets up a fresh run; a resumed run keeps the arguments it was started with")
     if args.resume:
         if not Path(args.resume).exists():
             raise InputError(f"--resume: {args.resume}: no such checkpoint")
@@ -283,8 +306,8 @@ def _cmd_train(args) -> int:
         run = replace(run, total_steps=args.steps or run.total_steps)
         info = ckpt.get("kits", {})
     else:
-        run = Args(seed=args.seed, total_steps=args.steps or Args.total_steps, num_envs=args.envs,
-                   env_workers=args.env_workers, imitation_samples=args.imitation)
+        run = Args(**{"seed": args.seed, "total_steps": args.steps or Args.total_steps, "num_envs": args.envs,
+                      "env_workers": args.env_workers, "imitation_samples": args.imitation, **overrides})
         info = {"tier": args.tier, "instances": args.instances or [], "dataset": None if args.instances else args.dataset}
     if run.num_envs < 1 or run.env_workers < 1:
         raise InputError("--envs and --env-workers must be >= 1")
@@ -398,6 +421,8 @@ def build_parser() -> argparse.ArgumentParser:
     t.add_argument("--snapshot-every", type=int, default=0, help="keep a policy snapshot every N updates")
     t.add_argument("--imitation", type=int, default=0,
                    help="first clone the heuristic's choices on this many states (0: PPO from scratch)")
+    t.add_argument("--config", default=None,
+                   help="PPO arguments as JSON (policy.ppo.Args fields, e.g. learning_rate); they override the flags")
     t.set_defaults(run=_cmd_train)
     d = sub.add_parser("dataset", help="the polygon dataset of natural outlines")
     dsub = d.add_subparsers(dest="dataset_command", required=True, parser_class=_Parser)

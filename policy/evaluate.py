@@ -1,7 +1,8 @@
 """Inference performance of a policy on held-out kits (seed §5.3): for every kit, `episodes`
 episodes of `steps` steps from random constructive layouts, actions sampled from the policy;
-a kit's score is the best occupancy reached. All kits' episodes advance together (one forward
-pass per step for the batch)."""
+a kit's score is the best occupancy reached. Also the mean gain of an episode (its peak minus
+its start, over all episodes): the finer measure where a kit's best start is rarely passed. All
+kits' episodes advance together (one forward pass per step for the batch)."""
 
 from __future__ import annotations
 
@@ -28,7 +29,7 @@ def evaluate(model: ActorCritic, kits: list[Instance], episodes: int = 4, steps:
         envs.close()
     best = stats["peaks"].reshape(len(kits), episodes).max(axis=1)
     return {"mean_best_occupancy": float(best.mean()), "start_occupancy": stats["start_occupancy"],
-            "per_kit": best.tolist()}
+            "mean_episode_gain": stats["peak_occupancy"] - stats["start_occupancy"], "per_kit": best.tolist()}
 
 
 def evaluate_file(path: str | Path, kits: list[Instance], **kw) -> dict:

@@ -177,6 +177,7 @@ def test_evaluation_scores_the_best_occupancy_reached(model):
     kits = [load_instance(EXAMPLES / "pcb4.json"), star_kit(3, 2)]
     out = evaluate(model, kits, episodes=2, steps=4, env_workers=1)
     assert len(out["per_kit"]) == 2 and out["mean_best_occupancy"] >= out["start_occupancy"] - 1e-12
+    assert out["mean_episode_gain"] >= 0.0   # an episode's peak is never below its start
 
 
 def test_imitation_learns_the_heuristic_choices():
@@ -215,3 +216,27 @@ def test_data_parallel_training_with_torchrun_on_cpu(tmp_path):
                        text=True, timeout=600)
     assert p.returncode == 0, p.stderr[-2000:]
     assert torch.load(tmp_path / "ck.pt", weights_only=False)["update"] == 2   # gloo all-reduce on CPU
+
+
+def test_train_cli_runs_a_configured_tiny_training(tmp_path):
+    import json
+    import subprocess
+    import sys
+
+    def train_cli(*extra):
+        return subprocess.run([sys.executable, "-m", "hybridnest", "train", "--instances", str(EXAMPLES / "pcb4.json"),
+                               "--envs", "2", "--env-workers", "1", "--out", str(tmp_path / "ck.pt"), *extra],
+                              capture_output=True, text=True, timeout=600, cwd=EXAMPLES.parent)
+
+    cfg = tmp_path / "ppo.json"
+    cfg.write_text(json.dumps({"episode_steps": 6, "warmup_steps": 2, "minibatch_size": 4, "update_epochs": 1,
+                               "learning_rate": 1e-3}))
+    p = train_cli("--steps", "12", "--config", str(cfg))
+    assert p.returncode == 0, p.stderr[-2000:]
+    ckpt = torch.load(tmp_path / "ck.pt", weights_only=False)
+    assert ckpt["update"] == 1 and ckpt["args"]["learning_rate"] == 1e-3 and ckpt["args"]["num_envs"] == 2
+    # a resumed run keeps its own arguments; unknown ones are input errors (one line, exit 2)
+    for extra in (["--resume", str(tmp_path / "ck.pt"), "--config", str(cfg)], ["--config", str(tmp_path / "bad.json")]):
+        (tmp_path / "bad.json").write_text('{"learning_rat": 0.1}')
+        p = train_cli("--steps", "24", *extra)
+        assert p.returncode == 2 and len(p.stderr.strip().splitlines()) == 1 and "Traceback" not in p.stderr
