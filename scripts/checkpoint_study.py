@@ -51,12 +51,12 @@ def main() -> None:
         rows.append(evaluate_file(path, kits, episodes=args.episodes))
     with open(args.out, "w", newline="") as f:
         w = csv.DictWriter(f, fieldnames=["update", "env_steps", "checkpoint", "mean_best_occupancy", "start_occupancy",
-                                           "mean_episode_gain"])
+                                           "mean_episode_gain", "polygon_spread"])
         w.writeheader()
         for r in rows:
             w.writerow({k: r[k] for k in w.fieldnames})
             print(f"{r['checkpoint']}: update {r['update']}, mean best occupancy {r['mean_best_occupancy']:.4%} "
-                  f"(constructive start {r['start_occupancy']:.4%}, mean episode gain {r['mean_episode_gain']:+.4%})")
+                  f"(constructive start {r['start_occupancy']:.4%}, mean episode gain {r['mean_episode_gain']:+.4%}, polygon spread {r['polygon_spread']:.4f})")
 
 
 if __name__ == "__main__":

@@ -178,6 +178,7 @@ def test_evaluation_scores_the_best_occupancy_reached(model):
     out = evaluate(model, kits, episodes=2, steps=4, env_workers=1)
     assert len(out["per_kit"]) == 2 and out["mean_best_occupancy"] >= out["start_occupancy"] - 1e-12
     assert out["mean_episode_gain"] >= 0.0   # an episode's peak is never below its start
+    assert out["polygon_spread"] > 0.0       # a fresh model tells the polygons of a layout apart
 
 
 def test_imitation_learns_the_heuristic_choices():
