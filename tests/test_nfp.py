@@ -70,14 +70,17 @@ def test_parallel_edges_and_holes(seed, angle):
 
 @settings(max_examples=20, deadline=None)
 @given(st.integers(30, 400), st.integers(0, 10**6), st.floats(0, 360))
+@example(205, 143989, 124.62905402674414)   # a piece whose vertex touches its own edge (to 4e-15)
 def test_slabs_tile_the_outline(n, seed, angle):
     shape = Shape([star(n, seed)]).rotated(angle)
     slabs = [s.rings[0] for s in shape.slabs(SCALE)]
     assert len(slabs) >= min(MAX_SLABS, max(1, n // SLAB_VERTICES))  # every band holds vertices
     outline = shapely.Polygon(shape.rings[0])
     pieces = [shapely.Polygon(s) for s in slabs]
-    # CCW, and simple up to vertices where a piece touches itself (Clipper2 keeps those as one path)
-    assert all(abs(p.buffer(0).area - signed_area(s)) < 1e-9 * outline.area for p, s in zip(pieces, slabs))
+    # CCW, and simple up to vertices where a piece touches itself (Clipper2 keeps those as one path):
+    # make_valid splits such a piece into its lobes and keeps their area, which a piece that truly
+    # crosses itself (lobes of opposite orientation) would not match (buffer(0) can drop lobes)
+    assert all(abs(shapely.make_valid(p).area - signed_area(s)) < 1e-9 * outline.area for p, s in zip(pieces, slabs))
     assert abs(sum(p.area for p in pieces) - outline.area) < 1e-9 * outline.area
     assert shapely.unary_union(pieces).symmetric_difference(outline).area < 1e-9 * outline.area
 
