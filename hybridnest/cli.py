@@ -72,16 +72,23 @@ def _instance(args):
         raise InputError(f"--strip-height {args.strip_height:g}: {e}") from None
 
 
+def _read_config(path: str):
+    """The JSON a --config file holds; an unreadable file is an input error."""
+    try:
+        return json.loads(Path(path).read_text())
+    except (OSError, json.JSONDecodeError) as e:
+        raise InputError(f"{path}: cannot read the config: {e}") from None
+
+
 def _search_config(path: str | None):
     """The SearchConfig a --config JSON file gives (defaults without one)."""
     from search.config import SearchConfig
 
     if not path:
         return SearchConfig()
+    d = _read_config(path)
     try:
-        return SearchConfig.from_dict(json.loads(Path(path).read_text()))
-    except (OSError, json.JSONDecodeError) as e:
-        raise InputError(f"{path}: cannot read the config: {e}") from None
+        return SearchConfig.from_dict(d)
     except (TypeError, ValueError) as e:
         raise InputError(f"{path}: {e}") from None
 
@@ -94,10 +101,7 @@ def _train_overrides(path: str | None) -> dict:
 
     if not path:
         return {}
-    try:
-        d = json.loads(Path(path).read_text())
-    except (OSError, json.JSONDecodeError) as e:
-        raise InputError(f"{path}: cannot read the config: {e}") from None
+    d = _read_config(path)
     if not isinstance(d, dict):
         raise InputError(f"{path}: the config must be a JSON object of training arguments")
     unknown = sorted(set(d) - {f.name for f in fields(Args)})
