@@ -56,7 +56,8 @@ def main() -> None:
         for r in rows:
             w.writerow({k: r[k] for k in w.fieldnames})
             print(f"{r['checkpoint']}: update {r['update']}, mean best occupancy {r['mean_best_occupancy']:.4%} "
-                  f"(constructive start {r['start_occupancy']:.4%}, mean episode gain {r['mean_episode_gain']:+.4%}, polygon spread {r['polygon_spread']:.4f})")
+                  f"(constructive start {r['start_occupancy']:.4%}, mean episode gain {r['mean_episode_gain']:+.4%}, "
+                  f"polygon spread {r['polygon_spread']:.4f})")
 
 
 if __name__ == "__main__":

@@ -237,7 +237,7 @@ def test_train_cli_runs_a_configured_tiny_training(tmp_path):
     ckpt = torch.load(tmp_path / "ck.pt", weights_only=False)
     assert ckpt["update"] == 1 and ckpt["args"]["learning_rate"] == 1e-3 and ckpt["args"]["num_envs"] == 2
     # a resumed run keeps its own arguments; unknown ones are input errors (one line, exit 2)
+    (tmp_path / "bad.json").write_text('{"learning_rat": 0.1}')
     for extra in (["--resume", str(tmp_path / "ck.pt"), "--config", str(cfg)], ["--config", str(tmp_path / "bad.json")]):
-        (tmp_path / "bad.json").write_text('{"learning_rat": 0.1}')
         p = train_cli("--steps", "24", *extra)
         assert p.returncode == 2 and len(p.stderr.strip().splitlines()) == 1 and "Traceback" not in p.stderr
