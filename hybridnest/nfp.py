@@ -96,20 +96,31 @@ def _directions(ring):
     return th
 
 @numba.njit(cache=True)
-def _in_sweep(phi, alpha, turn, closed_end):
-    """Is direction phi swept when turning from alpha by `turn` (signed)?  closed_end: the sweep
-    is (alpha, alpha+turn]; otherwise [alpha, alpha+turn)."""
-    two_pi = 2 * math.pi
-    if turn > 0:
-        d = (phi - alpha) % two_pi
-        if closed_end:
-            return d > 0 and d <= turn
-        return d < turn
+def _turn(a, b):
+    """Signed turn from direction a to direction b, in (-pi, pi]; 0 only when a == b."""
+    turn = (b - a + math.pi) % (2 * math.pi) - math.pi
+    return b - a if turn == 0 else turn   # a tiny turn lost to rounding keeps its sign
+
+
+@numba.njit(cache=True)
+def _swept(sorted_dirs, a, b, turn, lo_closed):
+    """Index ranges [s0, e0) and [s1, e1) of `sorted_dirs` (ascending, in [-pi, pi]) that the
+    turn from direction a to direction b sweeps: the arc that runs ccw from lo to hi (lo = a
+    for a left turn, b for a right one), [lo, hi) when `lo_closed`, else (lo, hi]. Ties are
+    decided by comparing the atan2 values themselves, as if one ring's directions were turned
+    by +epsilon (its edges count at the arcs they start, the other's at the arcs they end), so
+    parallel edges still give an Eulerian segment graph."""
+    lo, hi = (a, b) if turn > 0 else (b, a)
+    if lo_closed:
+        s = np.searchsorted(sorted_dirs, lo, side="left")
+        e = np.searchsorted(sorted_dirs, hi, side="left")
     else:
-        d = (alpha - phi) % two_pi
-        if closed_end:
-            return d > 0 and d <= -turn
-        return d < -turn
+        s = np.searchsorted(sorted_dirs, lo, side="right")
+        e = np.searchsorted(sorted_dirs, hi, side="right")
+    if lo <= hi:
+        return s, e, 0, 0
+    return s, sorted_dirs.shape[0], 0, e               # the arc wraps past pi
+
 
 @numba.njit(cache=True)
 def convolution(P, Q):
@@ -117,30 +128,43 @@ def convolution(P, Q):
     array when the segments could not be chained."""
     n, m = P.shape[0], Q.shape[0]
     tp, tq = _directions(P), _directions(Q)
-    turn_p = np.empty(n); turn_q = np.empty(m)
-    for i in range(n):
-        turn_p[i] = (tp[i] - tp[i - 1] + math.pi) % (2 * math.pi) - math.pi
-    for j in range(m):
-        turn_q[j] = (tq[j] - tq[j - 1] + math.pi) % (2 * math.pi) - math.pi
+    order_p, order_q = np.argsort(tp), np.argsort(tq)
+    sp, sq = tp[order_p], tq[order_q]
     # segments: from node a to node b, node = i*m + j; at most one of each type per (i, j)
     src = np.empty(2 * n * m, np.int64)
     dst = np.empty(2 * n * m, np.int64)
     cnt = 0
     for j in range(m):          # type 1: edge i of P at vertex j of Q
-        for i in range(n):
-            if _in_sweep(tp[i], tq[j - 1], turn_q[j], True):
-                a, b = i * m + j, ((i + 1) % n) * m + j
-                src[cnt], dst[cnt] = (a, b) if turn_q[j] > 0 else (b, a)
-                cnt += 1
+        turn = _turn(tq[j - 1], tq[j])
+        if turn == 0:
+            continue
+        s0, e0, s1, e1 = _swept(sp, tq[j - 1], tq[j], turn, True)
+        for k in range(e0 - s0 + e1 - s1):
+            i = order_p[s0 + k if k < e0 - s0 else s1 + k - (e0 - s0)]
+            a, b = i * m + j, ((i + 1) % n) * m + j
+            src[cnt], dst[cnt] = (a, b) if turn > 0 else (b, a)
+            cnt += 1
     for i in range(n):          # type 2: edge j of Q at vertex i of P
-        for j in range(m):
-            if _in_sweep(tq[j], tp[i - 1], turn_p[i], False):
-                a, b = i * m + j, i * m + (j + 1) % m
-                src[cnt], dst[cnt] = (a, b) if turn_p[i] > 0 else (b, a)
-                cnt += 1
-    src = src[:cnt]; dst = dst[:cnt]
-    order = np.argsort(src)
-    s_sorted = src[order]
+        turn = _turn(tp[i - 1], tp[i])
+        if turn == 0:
+            continue
+        s0, e0, s1, e1 = _swept(sq, tp[i - 1], tp[i], turn, False)
+        for k in range(e0 - s0 + e1 - s1):
+            j = order_q[s0 + k if k < e0 - s0 else s1 + k - (e0 - s0)]
+            a, b = i * m + j, i * m + (j + 1) % m
+            src[cnt], dst[cnt] = (a, b) if turn > 0 else (b, a)
+            cnt += 1
+    # out-edges of every node, grouped (counting sort: nodes are dense, at most n*m)
+    first = np.zeros(n * m + 1, np.int64)
+    for e in range(cnt):
+        first[src[e] + 1] += 1
+    for v in range(n * m):
+        first[v + 1] += first[v]
+    fill = first[:-1].copy()
+    out_edges = np.empty(cnt, np.int64)
+    for e in range(cnt):
+        out_edges[fill[src[e]]] = e
+        fill[src[e]] += 1
     used = np.zeros(cnt, np.bool_)
     pts = np.empty((cnt, 2))
     starts = np.empty(cnt + 1, np.int64)
@@ -159,13 +183,10 @@ def convolution(P, Q):
             target = dst[e]
             if target == src[e0]:  # back at the cycle's first node
                 break
-            lo = np.searchsorted(s_sorted, target)
             nxt = -1
-            k = lo
-            while k < cnt and s_sorted[k] == target:
-                if not used[order[k]]:
-                    nxt = order[k]; break
-                k += 1
+            for k in range(first[target], first[target + 1]):
+                if not used[out_edges[k]]:
+                    nxt = out_edges[k]; break
             if nxt < 0:
                 return pts[:0], starts[:0]
             e = nxt
