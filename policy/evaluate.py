@@ -32,15 +32,15 @@ def evaluate(model: ActorCritic, kits: list[Instance], episodes: int = 4, steps:
     runs = [k for k in kits for _ in range(episodes)]
     envs = VecEnv(len(runs), env_workers, steps)
     try:
-        seeds = [[seed, i] for i in range(len(runs))]
-        spread = polygon_spread(model, envs.reset(runs, seeds))   # play starts from the same layouts
         gen = torch.Generator().manual_seed(seed)
-        _, stats = play(model, envs, runs, seeds, steps, gen, torch.device("cpu"), False)
+        _, stats = play(model, envs, runs, [[seed, i] for i in range(len(runs))], steps, gen,
+                        torch.device("cpu"), False)
     finally:
         envs.close()
     best = stats["peaks"].reshape(len(kits), episodes).max(axis=1)
     return {"mean_best_occupancy": float(best.mean()), "start_occupancy": stats["start_occupancy"],
-            "mean_episode_gain": stats["peak_occupancy"] - stats["start_occupancy"], "polygon_spread": spread,
+            "mean_episode_gain": stats["peak_occupancy"] - stats["start_occupancy"],
+            "polygon_spread": polygon_spread(model, stats["start_observations"]),
             "per_kit": best.tolist()}
 
 

@@ -107,8 +107,9 @@ def play(model: ActorCritic, envs: VecEnv, kits: list, seeds: list, episode_step
          device: torch.device, bf16: bool, store_from: int | None = None,
          reward_scale: float = 1.0) -> tuple[list[dict], dict]:
     """One episode in every env with actions sampled from the policy; steps from `store_from`
-    on are returned with log π, V and the scaled reward (None: store nothing, e.g. evaluation)."""
-    obs = envs.reset(kits, seeds)
+    on are returned with log π, V and the scaled reward (None: store nothing, e.g. evaluation).
+    The stats also hold every env's peak (`peaks`) and start observation (`start_observations`)."""
+    obs = start_obs = envs.reset(kits, seeds)
     start = np.array([o.occupancy for o in obs])
     steps, geometry_s = [], 0.0
     returns = np.zeros(envs.num_envs)
@@ -146,7 +147,8 @@ def play(model: ActorCritic, envs: VecEnv, kits: list, seeds: list, episode_step
         obs = [o for _, _, o in results]
     peak = np.array([o.scalars[1] for o in obs])
     return steps, {"episode_return": float(returns.mean()), "start_occupancy": float(start.mean()),
-                   "peak_occupancy": float(peak.mean()), "peaks": peak, "geometry_s": geometry_s}
+                   "peak_occupancy": float(peak.mean()), "peaks": peak, "start_observations": start_obs,
+                   "geometry_s": geometry_s}
 
 
 def rollout(model: ActorCritic, envs: VecEnv, kits: KitSource, args: Args, update: int, rank: int,
@@ -158,7 +160,7 @@ def rollout(model: ActorCritic, envs: VecEnv, kits: KitSource, args: Args, updat
     seeds = [[args.seed, rank, update, e] for e in range(envs.num_envs)]
     steps, stats = play(model, envs, batch_kits, seeds, args.episode_steps, gen, device, bf16,
                         store_from=args.warmup_steps, reward_scale=args.reward_scale)
-    stats.pop("peaks")
+    del stats["peaks"], stats["start_observations"]
     return steps, stats
 
 
