@@ -6,7 +6,9 @@ layout). So a fresh run first clones the search's own proposal (search/proposals
 it picks (biased to the bounding box's edge), the rotation it draws (keep, nudge, the item's axes
 or fresh), and, on the resampled ∂F, the point nearest to the exact least-cost placement. The
 samples come from heuristic trajectories (moves kept when not worse), so states look like those
-of a real search. Then PPO improves on that prior with the seed's MDP unchanged.
+of a real search. Then PPO improves on that prior with the seed's MDP unchanged; optionally the
+same cross-entropy stays in PPO's loss (`Args.imitation_coef`), so the prior is not washed out
+while the sparse max-reward is still being found.
 """
 
 from __future__ import annotations
@@ -62,29 +64,39 @@ def heuristic_samples(kits: KitSource, count: int, seed: int, episode_moves: int
     return out
 
 
-def imitate(model: ActorCritic, samples: list[dict], epochs: int, lr: float, minibatch: int, seed: int,
-            log=print) -> list[float]:
-    """Cross-entropy on the heuristic's three choices; returns the mean loss of every epoch."""
+def imitation_batch(samples: list[dict]) -> dict:
+    """The heuristic's states and choices as one padded batch (the input of `model.evaluate`)."""
     assert all(s["place"] < len(s["bound"].points) and s["place"] // PATCH < len(s["bound"].valid) for s in samples)
     data = {**observation_batch([s["obs"] for s in samples]), **boundary_batch([s["bound"] for s in samples])}
     for key in ("item", "rotation", "place"):
         data[key] = torch.tensor([s[key] for s in samples])
+    return data
+
+
+def imitation_loss(out: dict) -> torch.Tensor:
+    """Cross-entropy of the heuristic's three choices, from `model.evaluate`'s output."""
+    return -(out["logp_item"] + out["logp_rot"] + out["logp_place"]).float().mean()
+
+
+def imitate(model: ActorCritic, data: dict, epochs: int, lr: float, minibatch: int, seed: int,
+            log=print) -> list[float]:
+    """Clone the heuristic on an `imitation_batch`; returns the mean loss of every epoch."""
+    size = len(data["item"])
     opt = torch.optim.Adam(model.parameters(), lr=lr, eps=1e-5)
     gen = torch.Generator().manual_seed(seed)
     losses = []
     model.train()
     for epoch in range(epochs):
-        order = torch.randperm(len(samples), generator=gen)
-        total, n = 0.0, 0
-        for start in range(0, len(samples), minibatch):
+        order = torch.randperm(size, generator=gen)
+        total = 0.0
+        for start in range(0, size, minibatch):
             idx = order[start:start + minibatch]
-            out = model.evaluate({k: v[idx] for k, v in data.items()})
-            loss = -(out["logp_item"] + out["logp_rot"] + out["logp_place"]).mean()
+            loss = imitation_loss(model.evaluate({k: v[idx] for k, v in data.items()}))
             opt.zero_grad()
             loss.backward()
             torch.nn.utils.clip_grad_norm_(model.parameters(), 0.5)
             opt.step()
-            total, n = total + loss.item() * len(idx), n + len(idx)
-        losses.append(total / n)
+            total += loss.item() * len(idx)
+        losses.append(total / size)
         log(f"imitation epoch {epoch + 1}/{epochs}: loss {losses[-1]:.3f}")
     return losses

@@ -10,7 +10,9 @@ One update:
   3. `update_epochs` passes of shuffled minibatches: clipped surrogate (clip 0.05), clipped value
      loss, per-head entropy bonuses (item / rotation / placement), advantage normalization and
      filtering (samples whose normalized |A| < η carry no signal and are skipped), global grad
-     norm clip, early stop when the approximate KL passes `target_kl`;
+     norm clip, early stop when the approximate KL passes `target_kl`; optionally (ours, not the
+     seed's) the imitation cross-entropy on a minibatch of the heuristic's samples, weighted by
+     `imitation_coef`, so the cloned prior anchors the policy while the sparse reward is found;
   4. one CSV log row, then an atomic checkpoint.
 Everything random in an update is seeded by (seed, update), so a run resumed from a checkpoint
 repeats exactly what the uninterrupted run would have done.
@@ -35,6 +37,7 @@ from torch import nn
 from hybridnest.env import KitSource, VecEnv
 
 from .actor_critic import ActorCritic, boundary_batch, observation_batch, save_policy
+from .imitation import heuristic_samples, imitate, imitation_batch, imitation_loss
 from .pot import ModelConfig
 
 
@@ -68,6 +71,7 @@ class Args:
     imitation_samples: int = 0      # a fresh run first clones the heuristic on this many states
     imitation_epochs: int = 4       # (policy/imitation.py; 0 samples: PPO from scratch, as the seed)
     imitation_lr: float = 3e-4
+    imitation_coef: float = 0.0     # weight of that cross-entropy kept in PPO's loss (0: pure PPO)
 
     @property
     def steps_per_update(self) -> int:
@@ -80,7 +84,7 @@ class Args:
 
 LOG_FIELDS = ["update", "env_steps", "wall_s", "lr", "episode_return", "start_occupancy", "peak_occupancy",
               "value_loss", "policy_loss", "approx_kl", "clip_fraction", "entropy_item", "entropy_rot",
-              "entropy_place", "filtered_fraction", "epochs", "env_steps_per_s", "updates_per_s",
+              "entropy_place", "imitation_loss", "filtered_fraction", "epochs", "env_steps_per_s", "updates_per_s",
               "rollout_s", "geometry_s", "learn_s"]
 
 
@@ -190,8 +194,8 @@ def flatten(steps: list[dict], adv: torch.Tensor, ret: torch.Tensor) -> dict:
     return flat
 
 
-def ppo_update(model: nn.Module, core: ActorCritic, optimizer: torch.optim.Optimizer, data: dict, args: Args,
-               update: int, device: torch.device, bf16: bool) -> dict:
+def ppo_update(model: nn.Module, optimizer: torch.optim.Optimizer, data: dict, args: Args, update: int,
+               device: torch.device, bf16: bool, imitation: dict | None = None) -> dict:
     adv = data["advantage"]
     if args.norm_adv:
         adv = (adv - adv.mean()) / (adv.std() + 1e-8)
@@ -207,7 +211,8 @@ def ppo_update(model: nn.Module, core: ActorCritic, optimizer: torch.optim.Optim
     adv = adv[keep]
     n = len(keep)
     stats = {"value_loss": 0.0, "policy_loss": 0.0, "approx_kl": 0.0, "clip_fraction": 0.0, "entropy_item": 0.0,
-             "entropy_rot": 0.0, "entropy_place": 0.0, "filtered_fraction": 1.0 - n / max(total, 1), "epochs": 0}
+             "entropy_rot": 0.0, "entropy_place": 0.0, "imitation_loss": 0.0,
+             "filtered_fraction": 1.0 - n / max(total, 1), "epochs": 0}
     model.train()
     batches = 0
     for epoch in range(args.update_epochs):
@@ -238,6 +243,14 @@ def ppo_update(model: nn.Module, core: ActorCritic, optimizer: torch.optim.Optim
             loss = pg_loss - entropy_bonus + args.vf_coef * v_loss
             optimizer.zero_grad()
             loss.backward()
+            if imitation is not None:   # the heuristic's cross-entropy, a second backward (DDP-safe)
+                picks = torch.randint(len(imitation["item"]), (len(idx),), generator=gen)
+                with torch.autocast(device.type, torch.bfloat16, enabled=bf16):
+                    im = model({k: v[picks].to(device) for k, v in imitation.items()})
+                im_loss = imitation_loss(im)
+                # 0 * V keeps the critic in the graph: DDP expects every parameter's gradient
+                (args.imitation_coef * im_loss + 0.0 * im["value"].float().sum()).backward()
+                stats["imitation_loss"] += im_loss.item()
             nn.utils.clip_grad_norm_(model.parameters(), args.max_grad_norm)
             optimizer.step()
             batches += 1
@@ -253,7 +266,8 @@ def ppo_update(model: nn.Module, core: ActorCritic, optimizer: torch.optim.Optim
         stats["approx_kl"] = float(kl)
         if stats["approx_kl"] > args.target_kl:   # the policy moved far enough for this rollout
             break
-    for k in ("value_loss", "policy_loss", "clip_fraction", "entropy_item", "entropy_rot", "entropy_place"):
+    for k in ("value_loss", "policy_loss", "clip_fraction", "entropy_item", "entropy_rot", "entropy_place",
+              "imitation_loss"):
         stats[k] /= max(batches, 1)
     return stats
 
@@ -308,11 +322,12 @@ def train(args: Args, kits: KitSource, out: Path, resume: Path | None = None, lo
         core.load_state_dict(ckpt["model"])
         optimizer.load_state_dict(ckpt["optimizer"])
         start_update, wall0 = ckpt["update"], ckpt["wall_s"]
-    if resume is None and args.imitation_samples > 0:
-        from .imitation import heuristic_samples, imitate
-
-        samples = heuristic_samples(kits, args.imitation_samples, args.seed + 1000 * rank)
-        imitate(core, samples, args.imitation_epochs, args.imitation_lr, args.minibatch_size, args.seed,
+    imitation = None
+    if args.imitation_samples > 0 and (resume is None or args.imitation_coef > 0):
+        # the samples are seeded, so a resumed run rebuilds the same ones for its auxiliary loss
+        imitation = imitation_batch(heuristic_samples(kits, args.imitation_samples, args.seed + 1000 * rank))
+    if resume is None and imitation is not None:
+        imitate(core, imitation, args.imitation_epochs, args.imitation_lr, args.minibatch_size, args.seed,
                 log=log if rank == 0 else (lambda _: None))
         if snapshot_every and rank == 0:   # the imitated prior, before any PPO update
             out.parent.mkdir(parents=True, exist_ok=True)
@@ -342,7 +357,8 @@ def train(args: Args, kits: KitSource, out: Path, resume: Path | None = None, lo
             steps, roll = rollout(core, envs, kits, args, update, rank, device, bf16)
             t1 = time.perf_counter()
             adv, ret = advantages(steps, args)
-            stats = ppo_update(model, core, optimizer, flatten(steps, adv, ret), args, update, device, bf16)
+            stats = ppo_update(model, optimizer, flatten(steps, adv, ret), args, update, device, bf16,
+                               imitation if args.imitation_coef > 0 else None)
             t2 = time.perf_counter()
             if rank == 0:
                 wall = wall0 + time.perf_counter() - t_start

@@ -75,7 +75,7 @@ def main() -> None:
     optimizer = torch.optim.Adam(model.parameters(), lr=args.learning_rate, eps=args.adam_eps)
     learn_args = Args(**{**args.__dict__, "update_epochs": 1, "adv_filter": 0.0, "target_kl": 1e9})
     t1 = time.perf_counter()
-    ppo_update(_Evaluate(model), model, optimizer, data, learn_args, 0, device, bf16)
+    ppo_update(_Evaluate(model), optimizer, data, learn_args, 0, device, bf16)
     learn_s = time.perf_counter() - t1
     samples = len(data["advantage"])
     result = {"tier": opts.tier, "kits": source, "envs": opts.envs, "env_workers": opts.env_workers,

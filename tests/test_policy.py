@@ -154,8 +154,10 @@ def test_checkpoint_round_trip(model, tmp_path):
 
 
 def test_smoke_training_resumes_exactly(tmp_path):
+    # with the imitation prior kept as an auxiliary loss: a resumed run rebuilds the same samples
     args = Args(total_steps=3 * 2 * 6, num_envs=2, env_workers=1, episode_steps=6, warmup_steps=2,
-                minibatch_size=4, update_epochs=2, adv_filter=0.0)
+                minibatch_size=4, update_epochs=2, adv_filter=0.0, imitation_samples=8, imitation_epochs=1,
+                imitation_coef=0.5)
     kits = KitSource([load_instance(EXAMPLES / "pcb4.json"), star_kit(3, 9)])
     straight = train(args, kits, tmp_path / "a.pt", log=lambda _: None)
     train(args, kits, tmp_path / "b.pt", log=lambda _: None, stop_after_updates=1)
@@ -167,6 +169,7 @@ def test_smoke_training_resumes_exactly(tmp_path):
     rows = list(csv.DictReader(open(str(resumed) + ".csv")))
     assert [int(r["update"]) for r in rows] == [0, 1, 2]
     assert all(float(r["entropy_item"]) > 0 and float(r["env_steps_per_s"]) > 0 for r in rows)
+    assert all(float(r["imitation_loss"]) > 0 for r in rows)
     model, ckpt = load_policy(resumed)
     assert ckpt["update"] == 3 and isinstance(model, ActorCritic)
 
@@ -182,7 +185,7 @@ def test_evaluation_scores_the_best_occupancy_reached(model):
 
 
 def test_imitation_learns_the_heuristic_choices():
-    from policy.imitation import heuristic_samples, imitate, rotation_bin
+    from policy.imitation import heuristic_samples, imitate, imitation_batch, rotation_bin
 
     assert rotation_bin(10.0, 10.0) == 360 and rotation_bin(350.0, 10.0) == 400
     kits = KitSource([load_instance(EXAMPLES / "pcb4.json")])
@@ -192,7 +195,7 @@ def test_imitation_learns_the_heuristic_choices():
         assert s["bound"].valid[s["place"] // PATCH]
     torch.manual_seed(0)
     model = ActorCritic()
-    losses = imitate(model, samples, epochs=6, lr=1e-3, minibatch=8, seed=0, log=lambda _: None)
+    losses = imitate(model, imitation_batch(samples), epochs=6, lr=1e-3, minibatch=8, seed=0, log=lambda _: None)
     assert losses[-1] < losses[0]
 
 
@@ -210,7 +213,7 @@ def test_data_parallel_training_with_torchrun_on_cpu(tmp_path):
         "from hybridnest import load_instance\nfrom hybridnest.env import KitSource\n"
         "from policy.ppo import Args, train\n"
         "args = Args(total_steps=24, num_envs=2, env_workers=1, episode_steps=6, warmup_steps=2,\n"
-        "            minibatch_size=4, update_epochs=2, adv_filter=0.0)\n"
+        "            minibatch_size=4, update_epochs=2, adv_filter=0.0, imitation_samples=6, imitation_coef=0.5)\n"
         f"train(args, KitSource([load_instance({str(EXAMPLES / 'pcb4.json')!r})]), Path({str(tmp_path / 'ck.pt')!r}),"
         " log=lambda _: None)\n")
     p = subprocess.run(["torchrun", "--standalone", "--nproc_per_node", "2", str(script)], capture_output=True,
