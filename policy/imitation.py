@@ -33,8 +33,11 @@ def rotation_bin(current: float, target: float) -> int:
     return int(round((delta + 180.0) * ROTATION_BINS / 360.0)) % ROTATION_BINS
 
 
-def heuristic_samples(kits: KitSource, count: int, seed: int, episode_moves: int = 40) -> list[dict]:
-    """`count` (observation, ∂F tokens, copy, rotation bin, ∂F point) of the heuristic."""
+def heuristic_samples(kits: KitSource, count: int, seed: int, episode_moves: int = 40,
+                      improving_only: bool = False) -> list[dict]:
+    """`count` (observation, ∂F tokens, copy, rotation bin, ∂F point) of the heuristic. With
+    `improving_only`, only the moves that lowered the layout's cost are kept (expert iteration's
+    filter: the clone then prefers the heuristic's successful draws over its proposal as a whole)."""
     rng = np.random.default_rng([seed, 99])
     cfg = SearchConfig()
     out: list[dict] = []
@@ -51,10 +54,11 @@ def heuristic_samples(kits: KitSource, count: int, seed: int, episode_moves: int
             p = best_placement(inst, cache, layout, c, rot, rng)
             if p is None:
                 continue
-            tokens, pts = view.boundary(cache, layout, c, rot)
-            nearest = int(np.argmin(np.hypot(*(pts - p.translation).T)))
-            out.append({"obs": view.observe(layout, t / episode_moves, inst.total_area / best_cost),
-                        "bound": tokens, "item": c, "rotation": k, "place": nearest})
+            if not improving_only or p.cost < cost * (1 - 1e-9):
+                tokens, pts = view.boundary(cache, layout, c, rot)
+                nearest = int(np.argmin(np.hypot(*(pts - p.translation).T)))
+                out.append({"obs": view.observe(layout, t / episode_moves, inst.total_area / best_cost),
+                            "bound": tokens, "item": c, "rotation": k, "place": nearest})
             if p.cost <= cost * (1 + 1e-12):
                 layout = layout.copy()
                 layout.rotation[c], layout.translation[c], cost = rot, p.translation, p.cost

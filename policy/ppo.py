@@ -72,6 +72,7 @@ class Args:
     imitation_epochs: int = 4       # (policy/imitation.py; 0 samples: PPO from scratch, as the seed)
     imitation_lr: float = 3e-4
     imitation_coef: float = 0.0     # weight of that cross-entropy kept in PPO's loss (0: pure PPO)
+    imitation_improving_only: bool = False   # clone only the heuristic's moves that lowered the cost
 
     @property
     def steps_per_update(self) -> int:
@@ -325,7 +326,8 @@ def train(args: Args, kits: KitSource, out: Path, resume: Path | None = None, lo
     imitation = None
     if args.imitation_samples > 0 and (resume is None or args.imitation_coef > 0):
         # the samples are seeded, so a resumed run rebuilds the same ones for its auxiliary loss
-        imitation = imitation_batch(heuristic_samples(kits, args.imitation_samples, args.seed + 1000 * rank))
+        imitation = imitation_batch(heuristic_samples(kits, args.imitation_samples, args.seed + 1000 * rank,
+                                                      improving_only=args.imitation_improving_only))
     if resume is None and imitation is not None:
         imitate(core, imitation, args.imitation_epochs, args.imitation_lr, args.minibatch_size, args.seed,
                 log=log if rank == 0 else (lambda _: None))

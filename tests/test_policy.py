@@ -193,6 +193,15 @@ def test_imitation_learns_the_heuristic_choices():
     assert len(samples) == 24
     for s in samples:   # the target point is a real ∂F point of a real patch
         assert s["bound"].valid[s["place"] // PATCH]
+    # the improving-only moves are some of the same trajectories' moves, in order
+    def key(s):
+        return s["item"], s["rotation"], s["place"], hash(s["obs"].contours.tobytes())
+
+    moves = [key(s) for s in heuristic_samples(kits, 60, seed=0, episode_moves=12)]
+    improving = [key(s) for s in heuristic_samples(kits, 4, seed=0, episode_moves=12, improving_only=True)]
+    assert set(improving) <= set(moves)
+    positions = [moves.index(k) for k in improving]
+    assert positions == sorted(positions) and positions[-1] > 3
     torch.manual_seed(0)
     model = ActorCritic()
     losses = imitate(model, imitation_batch(samples), epochs=6, lr=1e-3, minibatch=8, seed=0, log=lambda _: None)
