@@ -134,26 +134,21 @@ def convolution(P, Q):
     src = np.empty(2 * n * m, np.int64)
     dst = np.empty(2 * n * m, np.int64)
     cnt = 0
-    for j in range(m):          # type 1: edge i of P at vertex j of Q
-        turn = _turn(tq[j - 1], tq[j])
-        if turn == 0:
-            continue
-        s0, e0, s1, e1 = _swept(sp, tq[j - 1], tq[j], turn, True)
-        for k in range(e0 - s0 + e1 - s1):
-            i = order_p[s0 + k if k < e0 - s0 else s1 + k - (e0 - s0)]
-            a, b = i * m + j, ((i + 1) % n) * m + j
-            src[cnt], dst[cnt] = (a, b) if turn > 0 else (b, a)
-            cnt += 1
-    for i in range(n):          # type 2: edge j of Q at vertex i of P
-        turn = _turn(tp[i - 1], tp[i])
-        if turn == 0:
-            continue
-        s0, e0, s1, e1 = _swept(sq, tp[i - 1], tp[i], turn, False)
-        for k in range(e0 - s0 + e1 - s1):
-            j = order_q[s0 + k if k < e0 - s0 else s1 + k - (e0 - s0)]
-            a, b = i * m + j, i * m + (j + 1) % m
-            src[cnt], dst[cnt] = (a, b) if turn > 0 else (b, a)
-            cnt += 1
+    for kind in range(2):       # 0: edges of P at the vertices of Q; 1: edges of Q at those of P
+        dirs, other_sorted, other_order = (tq, sp, order_p) if kind == 0 else (tp, sq, order_q)
+        for v in range(dirs.shape[0]):
+            turn = _turn(dirs[v - 1], dirs[v])
+            if turn == 0:
+                continue
+            s0, e0, s1, e1 = _swept(other_sorted, dirs[v - 1], dirs[v], turn, kind == 0)
+            for k in range(e0 - s0 + e1 - s1):
+                e = other_order[s0 + k if k < e0 - s0 else s1 + k - (e0 - s0)]
+                if kind == 0:   # edge e of P at vertex v of Q
+                    a, b = e * m + v, ((e + 1) % n) * m + v
+                else:           # edge e of Q at vertex v of P
+                    a, b = v * m + e, v * m + (e + 1) % m
+                src[cnt], dst[cnt] = (a, b) if turn > 0 else (b, a)
+                cnt += 1
     # out-edges of every node, grouped (counting sort: nodes are dense, at most n*m)
     first = np.zeros(n * m + 1, np.int64)
     for e in range(cnt):
