@@ -79,7 +79,7 @@ def imitation_batch(samples: list[dict]) -> dict:
 
 def imitation_loss(out: dict) -> torch.Tensor:
     """Cross-entropy of the heuristic's three choices, from `model.evaluate`'s output."""
-    return -(out["logp_item"] + out["logp_rot"] + out["logp_place"]).float().mean()
+    return -out["logp"].float().mean()
 
 
 def imitate(model: ActorCritic, data: dict, epochs: int, lr: float, minibatch: int, seed: int,

@@ -335,6 +335,8 @@ def train(args: Args, kits: KitSource, out: Path, resume: Path | None = None, lo
             out.parent.mkdir(parents=True, exist_ok=True)
             save_policy(core, snapshot_path(out, 0), {"update": 0, "env_steps": 0, "wall_s": 0.0,
                                                       "kits": kit_info or {}})
+    if args.imitation_coef == 0:
+        imitation = None   # past the warm start only the auxiliary loss needs the samples
     model: nn.Module = _Evaluate(core)
     if distributed:
         model = nn.parallel.DistributedDataParallel(model, device_ids=[device.index] if device.type == "cuda" else None)
@@ -359,8 +361,7 @@ def train(args: Args, kits: KitSource, out: Path, resume: Path | None = None, lo
             steps, roll = rollout(core, envs, kits, args, update, rank, device, bf16)
             t1 = time.perf_counter()
             adv, ret = advantages(steps, args)
-            stats = ppo_update(model, optimizer, flatten(steps, adv, ret), args, update, device, bf16,
-                               imitation if args.imitation_coef > 0 else None)
+            stats = ppo_update(model, optimizer, flatten(steps, adv, ret), args, update, device, bf16, imitation)
             t2 = time.perf_counter()
             if rank == 0:
                 wall = wall0 + time.perf_counter() - t_start
