@@ -14,6 +14,15 @@ DEFAULT_ROTATION_BINS = 720  # 0.5 degrees, the seed's resolution
 # the rounding stays ~1e-11 of the length scale, far below the collision margin.
 CLIPPER_RANGE = 1e3
 
+# The arrangement of a reduced convolution (hybridnest/arrangement.py) finds crossings on a
+# uniform grid of about GRID_FACTOR^2 cells per segment (1-4 measured within noise of each
+# other on the benchmark's coastline pairs, 2 the best).
+GRID_FACTOR = 2.0
+
+# Faces of that arrangement smaller than POCKET_AREA x the sum's area are never pockets: float
+# slivers, far below anything an item could use.
+POCKET_AREA = 1e-12
+
 # No-fit polygons cut the longer outline into slabs of about SLAB_VERTICES vertices (at most
 # MAX_SLABS) along oblique parallel lines at SLAB_DEGREES, and union the slabs' sums
 # (hybridnest/nfp.py; measured in scripts/bench_engine.py).

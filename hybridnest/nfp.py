@@ -4,16 +4,18 @@ NFP(A, B) = A ⊕ (−B): the translations of B's reference point (its input ori
 overlaps A. Its boundary is where B touches A; its holes are pockets where B fits inside a hole
 of A without touching.
 
-Method (measured the fastest exact route here, scripts/bench_engine.py): the full convolution of
-A's rings with −B (Guibas, Ramshaw & Stolfi: every edge of one ring at every vertex of the other
-whose turn sweeps the edge's direction, backwards at reflex vertices), chained into closed
-cycles in numba, whose positive-winding region is the sum; Clipper2's union (via manifold3d)
-extracts it. The union's cost is dominated by the convolution's self-crossings, so the longer
-outline is first cut into a few slabs and the slabs' sums are united (the sum distributes over
-union): ~2.5x faster than one union on coastline outlines; a convex-piece decomposition is the
-far end of that trade and loses (~8x more edges: coastline zig-zags make ~r pieces). Degenerate
-inputs whose cycles cannot be chained fall back to convolving with convex pieces of B (always
-exact, slower). Holes of the moving polygon are handled by symmetry:
+Method (measured the fastest route here, scripts/bench_engine.py): the reduced convolution of
+A's rings with −B (every edge of one ring at each convex vertex of the other whose turn sweeps
+the edge's direction) and the faces of its arrangement, in numba (hybridnest/arrangement.py):
+the unbounded face's boundary is the outline, and bounded faces whose edges all run against
+their segments are pockets once one collision test says B is free there. ~2x faster than the
+exact route it replaced, which stays as the fallback for the rare float arrangements that fail
+their Euler check (exactly symmetric pairs, such as an outline against itself turned 180°): the
+full convolution (Guibas, Ramshaw & Stolfi; backwards at reflex vertices) chained into closed
+cycles whose positive-winding region is the sum, extracted by Clipper2's union (via manifold3d)
+with the longer outline first cut into slabs (the union's cost grows with the convolution's
+self-crossings, the sum distributes over union); inputs whose cycles cannot be chained convolve
+with convex pieces of B instead. Holes of the moving polygon are handled by symmetry:
 NFP(A, B) = N(A, fill B) ∩ −N(B, fill A).
 """
 
@@ -26,9 +28,10 @@ import numpy as np
 import shapely
 from manifold3d import CrossSection, OpType
 
-from .constants import MAX_SLABS, SLAB_DEGREES, SLAB_VERTICES
+from .constants import MAX_SLABS, POCKET_AREA, SLAB_DEGREES, SLAB_VERTICES
+from .arrangement import boundary_cycles, interior_point
 from .decompose import convex_pieces
-from .geometry import Ring, region, region_rings, rotate, signed_area
+from .geometry import Ring, _segments_cross, region, region_rings, rotate, signed_area
 from .verify import pair_problem
 
 
@@ -123,14 +126,16 @@ def _swept(sorted_dirs, a, b, turn, lo_closed):
 
 
 @numba.njit(cache=True)
-def convolution(P, Q):
-    """Full convolution of two closed rings; returns (points, cycle_starts) or an empty start
-    array when the segments could not be chained."""
+def convolution_segments(P, Q, forward_only):
+    """Segments of the full convolution of two closed rings as node pairs src -> dst (node
+    i*m + j is P[i] + Q[j]): every edge of one ring at each vertex of the other whose turn sweeps
+    the edge's direction, backwards at right turns. `forward_only` keeps the left turns (the
+    convex vertices of a ring with its material on the left): the reduced convolution."""
     n, m = P.shape[0], Q.shape[0]
     tp, tq = _directions(P), _directions(Q)
     order_p, order_q = np.argsort(tp), np.argsort(tq)
     sp, sq = tp[order_p], tq[order_q]
-    # segments: from node a to node b, node = i*m + j; at most one of each type per (i, j)
+    # at most one segment of each kind per (i, j)
     src = np.empty(2 * n * m, np.int64)
     dst = np.empty(2 * n * m, np.int64)
     cnt = 0
@@ -138,7 +143,7 @@ def convolution(P, Q):
         dirs, other_sorted, other_order = (tq, sp, order_p) if kind == 0 else (tp, sq, order_q)
         for v in range(dirs.shape[0]):
             turn = _turn(dirs[v - 1], dirs[v])
-            if turn == 0:
+            if turn == 0 or (forward_only and turn < 0):
                 continue
             s0, e0, s1, e1 = _swept(other_sorted, dirs[v - 1], dirs[v], turn, kind == 0)
             for k in range(e0 - s0 + e1 - s1):
@@ -149,6 +154,16 @@ def convolution(P, Q):
                     a, b = v * m + e, v * m + (e + 1) % m
                 src[cnt], dst[cnt] = (a, b) if turn > 0 else (b, a)
                 cnt += 1
+    return src[:cnt], dst[:cnt]
+
+
+@numba.njit(cache=True)
+def convolution(P, Q):
+    """Full convolution of two closed rings; returns (points, cycle_starts) or an empty start
+    array when the segments could not be chained."""
+    n, m = P.shape[0], Q.shape[0]
+    src, dst = convolution_segments(P, Q, False)
+    cnt = src.shape[0]
     # out-edges of every node, grouped (counting sort: nodes are dense, at most n*m)
     first = np.zeros(n * m + 1, np.int64)
     for e in range(cnt):
@@ -187,6 +202,115 @@ def convolution(P, Q):
             e = nxt
     starts[ncyc] = c
     return pts[:c], starts[:ncyc + 1]
+
+
+@numba.njit(cache=True)
+def _node_points(P, Q, src, dst, first_id):
+    """The nodes of a convolution's segments as points, renumbered densely from `first_id`."""
+    m = Q.shape[0]
+    index = np.full(P.shape[0] * m, -1, np.int64)
+    xy = np.empty((2 * src.shape[0], 2))
+    ends = np.empty((src.shape[0], 2), np.int64)
+    c = 0
+    for k in range(src.shape[0]):
+        for side in range(2):
+            v = src[k] if side == 0 else dst[k]
+            if index[v] < 0:
+                index[v] = c
+                xy[c, 0] = P[v // m, 0] + Q[v % m, 0]
+                xy[c, 1] = P[v // m, 1] + Q[v % m, 1]
+                c += 1
+            ends[k, side] = first_id + index[v]
+    return xy[:c], ends
+
+
+@numba.njit(cache=True)
+def _in_ring(px, py, pts, s, e, dx, dy):
+    """Even-odd test of (px, py) against the ring pts[s:e] translated by (dx, dy)."""
+    inside = False
+    j = e - 1
+    for i in range(s, e):
+        ay, by = pts[j, 1] + dy, pts[i, 1] + dy
+        if (ay > py) != (by > py):
+            ax, bx = pts[j, 0] + dx, pts[i, 0] + dx
+            if ax + (py - ay) * (bx - ax) / (by - ay) > px:
+                inside = not inside
+        j = i
+    return inside
+
+
+@numba.njit(cache=True)
+def _overlaps(a_pts, a_starts, b, x, y, first):
+    """Whether B + (x, y) overlaps A's material (A: rings packed as a_pts[a_starts[r]:...],
+    outline first; B: a filled outline), for (x, y) off every contact (inside a face of the
+    arrangement), where neither boundary touches the other. Nearly always some vertex of B lies
+    in A: returns (overlap, that vertex), trying B's vertices from `first` on."""
+    m, nr = b.shape[0], a_starts.shape[0] - 1
+    for k in range(m):
+        j = (first + k) % m
+        px, py = b[j, 0] + x, b[j, 1] + y
+        if _in_ring(px, py, a_pts, a_starts[0], a_starts[1], 0.0, 0.0):
+            in_hole = False
+            for r in range(1, nr):
+                if _in_ring(px, py, a_pts, a_starts[r], a_starts[r + 1], 0.0, 0.0):
+                    in_hole = True
+                    break
+            if not in_hole:
+                return True, j
+    for i in range(a_pts.shape[0]):
+        if _in_ring(a_pts[i, 0], a_pts[i, 1], b, 0, m, x, y):
+            return True, first
+    for r in range(nr):
+        s, e = a_starts[r], a_starts[r + 1]
+        for i in range(s, e):
+            i2 = i + 1 if i + 1 < e else s
+            for j in range(m):
+                j2 = (j + 1) % m
+                if _segments_cross(a_pts[i, 0], a_pts[i, 1], a_pts[i2, 0], a_pts[i2, 1],
+                                   b[j, 0] + x, b[j, 1] + y, b[j2, 0] + x, b[j2, 1] + y):
+                    return True, first
+    return False, first
+
+
+def _sum_rings(a: Shape, b: Shape) -> list[Ring] | None:
+    """A ⊕ (−fill B) as rings (outline CCW, pockets CW) from the faces of the reduced
+    convolution's arrangement (hybridnest/arrangement.py); None when the float arrangement
+    fails its check."""
+    neg_b = np.ascontiguousarray(-b.rings[0])
+    points, ends = [], []
+    count = 0
+    for ring in a.rings:
+        src, dst = convolution_segments(ring, neg_b, True)
+        xy, e = _node_points(ring, neg_b, src, dst, count)
+        points.append(xy)
+        ends.append(e)
+        count += len(xy)
+    xy, e = np.concatenate(points), np.concatenate(ends)
+    pts, starts, area, against, ok = boundary_cycles(xy, np.ascontiguousarray(e[:, 0]), np.ascontiguousarray(e[:, 1]))
+    if not ok or len(area) == 0:
+        return None
+    outer = int(np.argmin(area))
+    rings = [pts[starts[outer]:starts[outer + 1]][::-1]]
+    a_starts = np.cumsum([0] + [len(r) for r in a.rings])
+    a_pts, least = np.concatenate(a.rings), POCKET_AREA * -area[outer]
+    for c in _pockets(pts, starts, area, against, least, a_pts, a_starts, b.rings[0]):
+        rings.append(pts[starts[c]:starts[c + 1]][::-1])
+    return rings
+
+
+@numba.njit(cache=True)
+def _pockets(pts, starts, area, against, least, a_pts, a_starts, b):
+    """The candidate faces (bounded, every edge against its segment, area above `least`) where B
+    is free."""
+    keep = []
+    hit = 0     # neighbouring faces overlap at the same vertex of B: try it first
+    for c in range(area.shape[0]):
+        if against[c] and area[c] > least:
+            x, y = interior_point(pts[starts[c]:starts[c + 1]])
+            overlap, hit = _overlaps(a_pts, a_starts, b, x, y, hit)
+            if not overlap:
+                keep.append(c)
+    return keep
 
 
 class Shape:
@@ -293,11 +417,17 @@ def _true_pockets(rings: list[Ring], a: Shape, b: Shape) -> list[Ring]:
     return out
 
 
-def no_fit_polygon(a: Shape, b: Shape, scale: float) -> list[Ring]:
+def no_fit_polygon(a: Shape, b: Shape, scale: float, clipper_route: bool = False) -> list[Ring]:
     """NFP(A fixed, B moving) as rings: outlines CCW, pocket holes CW. `scale` maps lengths to
-    Clipper2's working range (CLIPPER_RANGE per length scale)."""
-    nfp = _sum_region(a, b, scale)
+    Clipper2's working range (CLIPPER_RANGE per length scale). `clipper_route` skips the
+    arrangement and takes the exact fallback route (for benchmarks and tests)."""
+    rings = None if clipper_route else _sum_rings(a, b)
+    if rings is not None and not b.has_holes:
+        return rings
+    nfp = region(rings, scale) if rings is not None else _sum_region(a, b, scale)
     if b.has_holes:
         # A may also sit inside a hole of B: NFP(A, B) = N(A, fill B) ∩ −N(B, fill A).
-        nfp = nfp ^ _sum_region(b, a, scale).scale((-1.0, -1.0))
+        back = None if clipper_route else _sum_rings(b, a)
+        back = region(back, scale) if back is not None else _sum_region(b, a, scale)
+        nfp = nfp ^ back.scale((-1.0, -1.0))
     return _true_pockets(region_rings(nfp, scale), a, b)

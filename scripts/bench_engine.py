@@ -2,7 +2,9 @@
 
 (a) cold NFP of a pair: median over PAIRS pairs of GSHHS land outlines with 40-200 vertices
     (true outlines, no simplification), side by side with pyclipper.MinkowskiSum + the hole
-    filling it needs (union with A - b0 and a0 - B), on the same pairs; areas must agree.
+    filling it needs (union with A - b0 and a0 - B), on the same pairs; areas must agree. Also
+    timed on the same pairs: our exact Clipper2 route (the fallback, and the method before the
+    reduced convolution's arrangement).
 (b) one full relocate move with a warm cache on an 8-item layout (forbidden region, candidates,
     evaluation), median over many moves; on land8 and pcb8.
 (c) moves/s of one worker in a real `solve` of the 8-item examples.
@@ -64,7 +66,7 @@ def bench_pairs(n_pairs: int) -> dict:
     shapes = land_shapes(2 * n_pairs)
     scale = 1e8 / 400.0
     no_fit_polygon(Shape([shapes[0]]), Shape([shapes[1]]), scale)  # compile
-    ours, ref, verts, worst = [], [], [], 0.0
+    ours, ref, route, verts, worst = [], [], [], [], 0.0
     for k in range(n_pairs):
         a, b = shapes[2 * k], shapes[2 * k + 1]
         t0 = time.perf_counter()
@@ -72,19 +74,23 @@ def bench_pairs(n_pairs: int) -> dict:
         t1 = time.perf_counter()
         r = reference_nfp(a, b, scale)
         t2 = time.perf_counter()
+        no_fit_polygon(Shape([a]), Shape([b]), scale, clipper_route=True)
+        route.append(time.perf_counter() - t2)
         ours.append(t1 - t0)
         ref.append(t2 - t1)
         verts.append((len(a), len(b)))
         area_ours = sum(signed_area(x) for x in rings)
         area_ref = sum(pyclipper.Area(p) for p in r) / scale ** 2
         worst = max(worst, abs(area_ours - area_ref) / area_ref)
-    ours_ms, ref_ms = 1e3 * np.median(ours), 1e3 * np.median(ref)
+    ours_ms, ref_ms, route_ms = 1e3 * np.median(ours), 1e3 * np.median(ref), 1e3 * np.median(route)
     print(f"(a) {n_pairs} pairs, vertices {np.min(verts)}-{np.max(verts)} (median {np.median(verts):.0f}): "
           f"NFP median {ours_ms:.1f} ms (p90 {1e3 * np.percentile(ours, 90):.1f}), pyclipper "
           f"{ref_ms:.1f} ms, speed-up x{ref_ms / ours_ms:.1f} (per pair, median of ratios "
           f"x{np.median(np.array(ref) / np.array(ours)):.1f}); worst relative area difference {worst:.1e}")
+    print(f"    the exact Clipper2 route on the same pairs: median {route_ms:.1f} ms (x{route_ms / ours_ms:.2f})")
     return {"nfp_pair_ms_median": round(ours_ms, 3), "pyclipper_pair_ms_median": round(ref_ms, 3),
-            "nfp_speedup": round(ref_ms / ours_ms, 2), "nfp_area_rel_diff_max": worst, "pairs": n_pairs}
+            "nfp_speedup": round(ref_ms / ours_ms, 2), "nfp_area_rel_diff_max": worst, "pairs": n_pairs,
+            "nfp_clipper_route_ms_median": round(route_ms, 3)}
 
 
 def bench_move(name: str, moves: int = 300) -> float:

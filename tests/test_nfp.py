@@ -6,7 +6,8 @@ from hypothesis import example, given, settings
 from hypothesis import strategies as st
 
 from hybridnest.forbidden import sample_boundary
-from hybridnest.geometry import rotate, signed_area
+from hybridnest import nfp as nfp_module
+from hybridnest.geometry import oriented, rotate, signed_area
 from hybridnest.constants import MAX_SLABS, SLAB_VERTICES
 from hybridnest.nfp import Shape, no_fit_polygon
 
@@ -27,8 +28,8 @@ def poly(rings):
     return shapely.Polygon(rings[0], rings[1:])
 
 
-def check_nfp(a_rings, b_rings, seed, samples=40):
-    nfp = no_fit_polygon(Shape(a_rings), Shape(b_rings), SCALE)
+def check_nfp(a_rings, b_rings, seed, samples=40, clipper_route=False):
+    nfp = no_fit_polygon(Shape(a_rings), Shape(b_rings), SCALE, clipper_route)
     A, B = poly(a_rings), poly(b_rings)
     rng = np.random.default_rng(seed)
     pts = sample_boundary(nfp, samples, rng)
@@ -59,13 +60,43 @@ def test_boundary_touches_and_inside_overlaps(n, m, seed, angle):
 
 @settings(max_examples=10, deadline=None)
 @given(st.integers(0, 10**6), st.sampled_from([0.0, 90.0, 180.0, 33.0]))
+@example(seed=0, angle=180.0)
 def test_parallel_edges_and_holes(seed, angle):
     frame = [np.array([[0, 0], [20, 0], [20, 20], [0, 20]], float),
              np.array([[5, 5], [5, 15], [15, 15], [15, 5]], float)]
     u = np.array([[0, 0], [12, 0], [12, 10], [9, 10], [9, 3], [3, 3], [3, 10], [0, 10]], float)
-    check_nfp(frame, [rotate(u * 0.6, angle)], seed)       # pockets: U fits the hole
-    check_nfp([rotate(u * 0.6, angle)], frame, seed)       # the moving frame's hole swallows U
-    check_nfp([u], [rotate(u, angle)], seed)
+    for clipper_route in (False, True):
+        check_nfp(frame, [rotate(u * 0.6, angle)], seed, clipper_route=clipper_route)  # U fits the hole
+        check_nfp([rotate(u * 0.6, angle)], frame, seed, clipper_route=clipper_route)  # the frame swallows U
+        check_nfp([u], [rotate(u, angle)], seed, clipper_route=clipper_route)
+
+
+@settings(max_examples=25, deadline=None)
+@given(st.integers(12, 120), st.integers(3, 80), st.integers(0, 10**6), st.floats(0, 360), st.booleans())
+def test_the_arrangement_and_the_clipper_route_agree(n, m, seed, angle, holed):
+    """The reduced convolution's faces (the fast route) give the region, pockets included, that
+    the full convolution's positive winding does (the exact fallback)."""
+    a = [star(n, seed, 20.0)]     # its edges stay > 6.5 from the origin (n >= 12)
+    if holed:   # a hole where the small stars fit: pockets
+        t = np.linspace(0, 2 * np.pi, 12, endpoint=False)
+        a.append(oriented(np.column_stack([5 * np.cos(t), 5 * np.sin(t)]), ccw=False))
+    b = [rotate(star(m, seed + 1, 2.5), angle)]
+    fast = no_fit_polygon(Shape(a), Shape(b), SCALE)
+    exact = no_fit_polygon(Shape(a), Shape(b), SCALE, clipper_route=True)
+    F, E = region(fast), region(exact)
+    assert F.symmetric_difference(E).area < 1e-6 * E.area
+    big = lambda rings: sorted(round(-signed_area(r), 3) for r in rings if signed_area(r) < -1e-6)
+    assert big(fast) == big(exact)
+
+
+def test_a_symmetric_pair_takes_the_exact_route():
+    """An outline against itself turned 180° makes coincident convolution segments whose float
+    crossings fail the arrangement's Euler check: the NFP then comes from the Clipper2 route."""
+    u = np.array([[0, 0], [12, 0], [12, 10], [9, 10], [9, 3], [3, 3], [3, 10], [0, 10]], float)
+    a, b = Shape([u]), Shape([u]).rotated(180.0)
+    assert nfp_module._sum_rings(a, b) is None
+    fast, exact = no_fit_polygon(a, b, SCALE), no_fit_polygon(a, b, SCALE, clipper_route=True)
+    assert region(fast).symmetric_difference(region(exact)).area < 1e-9 * region(exact).area
 
 
 @settings(max_examples=20, deadline=None)
@@ -96,13 +127,15 @@ def test_pocket_is_a_hole_of_the_nfp():
 
 
 def test_big_piece_covering_a_hole_overlaps():
-    """B larger than A's hole, placed over it: the convolution alone says 'free' (Euler
-    characteristic 0); the hole-vertex cycles must catch it."""
+    """B larger than A's hole, placed over it: the convolution's winding alone says 'free' (Euler
+    characteristic 0); the hole-vertex cycles (Clipper2 route) and the face test (arrangement)
+    must catch it."""
     frame = [np.array([[0, 0], [20, 0], [20, 20], [0, 20]], float),
              np.array([[8, 8], [8, 12], [12, 12], [12, 8]], float)]
     big = np.array([[0, 0], [10, 0], [10, 10], [0, 10]], float)
-    F = region(no_fit_polygon(Shape(frame), Shape([big]), SCALE))
-    assert F.contains(shapely.Point(5, 5))   # big at (5,5)..(15,15) covers the hole
+    for clipper_route in (False, True):
+        F = region(no_fit_polygon(Shape(frame), Shape([big]), SCALE, clipper_route))
+        assert F.contains(shapely.Point(5, 5))   # big at (5,5)..(15,15) covers the hole
 
 
 @settings(max_examples=15, deadline=None)
