@@ -39,23 +39,29 @@ GRACE_S = 120.0   # a run is killed after budget + this
 CODE_ROOT = Path(__file__).resolve().parent.parent
 
 
-def split_spec(spec: str, budget: float) -> tuple[str, float]:
-    """A --solvers entry: a solver name, optionally with its own budget ("sparrow-grid@300s")."""
-    name, _, own = spec.partition("@")
-    return name, parse_budget(own) if own else budget
+def split_spec(spec: str, budget: float) -> tuple[str, float, Path | None]:
+    """A --solvers entry: a solver name, optionally with a search config for hybridnest's solvers
+    ("hybridnest-policy:mix.json", a SearchConfig JSON) and its own budget ("sparrow-grid@300s").
+    The whole entry names the CSV column, so several configs can race side by side."""
+    head, _, own = spec.partition("@")
+    name, _, config = head.partition(":")
+    return name, parse_budget(own) if own else budget, Path(config) if config else None
 
 
 def solver_command(spec: str, kit: Path, budget: float, seed: int, workers: int, out: Path) -> list[str]:
-    solver, budget = split_spec(spec, budget)
+    solver, budget, config = split_spec(spec, budget)
+    if config is not None and (solver not in POLICY_FLAGS or not config.is_file()):
+        raise InputError(f"--solvers {spec}: " + (f"{config}: no such file" if solver in POLICY_FLAGS
+                                                  else "only hybridnest's solvers take a config"))
     if solver in POLICY_FLAGS:
         return [sys.executable, "-m", "hybridnest", "solve", str(kit.resolve()), "--budget", f"{budget:g}",
                 "--seed", str(seed), "--workers", str(workers), "--out", str(out.resolve()), "--quiet",
-                *POLICY_FLAGS[solver]]
+                *POLICY_FLAGS[solver], *(["--config", str(config.resolve())] if config else [])]
     if solver == "sparrow-grid":
         return [sys.executable, "-m", "hybridnest.sparrow_grid", str(kit.resolve()), "--budget", f"{budget:g}",
                 "--cores", str(workers), "--seed", str(seed), "--out", str(out.resolve())]
     raise InputError(f"--solvers: unknown solver {solver!r} (known: {', '.join(SOLVERS)}, "
-                     "each optionally @BUDGET)")
+                     "each optionally :CONFIG.json and @BUDGET)")
 
 
 def kit_files(paths: list[str]) -> list[Path]:
@@ -90,7 +96,8 @@ def git_commit() -> str:
 
 def run_one(solver: str, kit: Path, budget: float, seed: int, workers: int, folder: Path) -> dict:
     inst = load_instance(kit)
-    out = folder / f"{inst.name}.{solver}.s{seed}.json"
+    label = solver.replace("/", "_").replace(":", "_")
+    out = folder / f"{inst.name}.{label}.s{seed}.json"
     cmd = solver_command(solver, kit, budget, seed, workers, out)
     budget = split_spec(solver, budget)[1]
     commit = git_commit()   # before the run: the code it starts with

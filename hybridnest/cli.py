@@ -368,7 +368,8 @@ def build_parser() -> argparse.ArgumentParser:
     bn.add_argument("--seeds", type=int, default=3)
     bn.add_argument("--solvers", default="hybridnest,sparrow-grid",
                     help="comma-separated: hybridnest, hybridnest-heuristic, hybridnest-policy, sparrow-grid; "
-                         "NAME@BUDGET runs one at its own budget (e.g. sparrow-grid@300s)")
+                         "NAME@BUDGET runs one at its own budget (e.g. sparrow-grid@300s), "
+                         "NAME:CONFIG.json a hybridnest solver with search options (a column of its own)")
     bn.add_argument("--workers", type=int, default=2, help="workers / cores given to every solver")
     bn.add_argument("--out", default="results.csv")
     bn.add_argument("--resume", action="store_true", help="skip runs already in --out")

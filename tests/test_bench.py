@@ -4,6 +4,7 @@ import csv
 import importlib.util
 import subprocess
 import sys
+from pathlib import Path
 
 import pytest
 
@@ -60,14 +61,21 @@ def test_unknown_path_is_an_input_error(tmp_path):
 
 
 def test_solver_with_its_own_budget():
-    assert bench.split_spec("sparrow-grid@300s", 60.0) == ("sparrow-grid", 300.0)
-    assert bench.split_spec("hybridnest-policy", 60.0) == ("hybridnest-policy", 60.0)
+    assert bench.split_spec("sparrow-grid@300s", 60.0) == ("sparrow-grid", 300.0, None)
+    assert bench.split_spec("hybridnest-policy", 60.0) == ("hybridnest-policy", 60.0, None)
+    assert bench.split_spec("hybridnest-policy:mix.json@20s", 60.0) == ("hybridnest-policy", 20.0, Path("mix.json"))
     cmd = bench.solver_command("sparrow-grid@5m", EXAMPLES / "pcb4.json", 60.0, 0, 2, EXAMPLES / "x.json")
     assert cmd[cmd.index("--budget") + 1] == "300"
     cmd = bench.solver_command("hybridnest-policy", EXAMPLES / "pcb4.json", 60.0, 0, 2, EXAMPLES / "x.json")
     assert cmd[-2:] == ["--policy", "shipped"]
     with pytest.raises(bench.InputError):
         bench.solver_command("nope@60s", EXAMPLES / "pcb4.json", 60.0, 0, 2, EXAMPLES / "x.json")
+    config = EXAMPLES / "pcb4.json"     # any existing file: only solve reads it
+    cmd = bench.solver_command(f"hybridnest-policy:{config}", EXAMPLES / "pcb4.json", 60.0, 0, 2, EXAMPLES / "x.json")
+    assert cmd[-4:] == ["--policy", "shipped", "--config", str(config.resolve())]
+    for spec in (f"sparrow-grid:{config}", "hybridnest:missing.json"):
+        with pytest.raises(bench.InputError):
+            bench.solver_command(spec, EXAMPLES / "pcb4.json", 60.0, 0, 2, EXAMPLES / "x.json")
     # a 300 s column sits in the 60 s tables, against the 60 s reference
     rows = [{"tier": "p4", "kit": "a", "seed": "0", "solver": s, "budget_s": b, "valid": "1", "occupancy": o}
             for s, b, o in (("hybridnest", "60.0", "0.80"), ("sparrow-grid@300s", "300.0", "0.81"),
