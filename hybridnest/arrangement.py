@@ -195,9 +195,17 @@ def boundary_cycles(xy, src, dst):
     keep = msrc != mdst
     msrc, mdst = msrc[keep], mdst[keep]
     recs, n, vxy = _split_records(mxy, msrc, mdst)
-    k = msrc.shape[0]
-    # records grouped by segment, ordered along it
-    first = np.zeros(k + 1, np.int64)
+    e_from, e_to, e_seg = _sub_edges(recs, n, msrc.shape[0])
+    h_org, nxt = _next_half_edges(vxy.shape[0], e_from, e_to, e_seg, mxy, msrc, mdst)
+    pts, starts, area, against = _faces(h_org, nxt, vxy)
+    ok = area.shape[0] == e_from.shape[0] - _vertices_and_components(vxy.shape[0], e_from, e_to)
+    return pts, starts, area, against, ok
+
+
+@numba.njit(cache=True)
+def _sub_edges(recs, n, k):
+    """The pieces of the k segments between consecutive vertices on them: (from, to, segment)."""
+    first = np.zeros(k + 1, np.int64)          # records grouped by segment (counting sort) ...
     for r in range(n):
         first[int(recs[r, 0]) + 1] += 1
     for s in range(k):
@@ -208,14 +216,13 @@ def boundary_cycles(xy, src, dst):
         s = int(recs[r, 0])
         by_seg[fill[s]] = r
         fill[s] += 1
-    # sub-edges: half-edge 2e runs along segment seg[e], 2e + 1 against it
     e_from = np.empty(n, np.int64)
     e_to = np.empty(n, np.int64)
     e_seg = np.empty(n, np.int64)
     ne = 0
     for s in range(k):
         lo, hi = first[s], first[s + 1]
-        for i in range(lo + 1, hi):           # insertion sort by parameter: few per segment
+        for i in range(lo + 1, hi):           # ... then ordered along it: few per segment
             r = by_seg[i]
             j = i - 1
             while j >= lo and recs[by_seg[j], 1] > recs[r, 1]:
@@ -229,20 +236,28 @@ def boundary_cycles(xy, src, dst):
                 e_from[ne], e_to[ne], e_seg[ne] = prev, v, s
                 ne += 1
                 prev = v
-    nv = vxy.shape[0]
-    nh = 2 * ne
+    return e_from[:ne], e_to[:ne], e_seg[:ne]
+
+
+@numba.njit(cache=True)
+def _next_half_edges(nv, e_from, e_to, e_seg, mxy, msrc, mdst):
+    """Half-edge 2e runs along sub-edge e's segment, 2e + 1 against it. Returns their origins and
+    the next half-edge of the face on each one's left: at its head, the out-half-edge just
+    clockwise of its twin. Out-half-edges are ordered ccw by their segment's direction (the same
+    float for every piece of a segment); coincident segments by a lateral order, as if segment s
+    were moved s units (times an infinitesimal) to its left, which keeps the map plane."""
+    nh = 2 * e_from.shape[0]
     h_org = np.empty(nh, np.int64)
     h_ang = np.empty(nh)
     h_lat = np.empty(nh, np.int64)
-    for e in range(ne):
+    for e in range(e_from.shape[0]):
         s = e_seg[e]
         dx = mxy[mdst[s], 0] - mxy[msrc[s], 0]
         dy = mxy[mdst[s], 1] - mxy[msrc[s], 1]
         h_org[2 * e], h_org[2 * e + 1] = e_from[e], e_to[e]
         h_ang[2 * e], h_ang[2 * e + 1] = math.atan2(dy, dx), math.atan2(-dy, -dx)
-        h_lat[2 * e], h_lat[2 * e + 1] = s, -s - 1   # coincident segments: as if offset by id
-    # rotation around every vertex: out-half-edges ccw by (direction, lateral order)
-    vfirst = np.zeros(nv + 1, np.int64)
+        h_lat[2 * e], h_lat[2 * e + 1] = s, -s - 1
+    vfirst = np.zeros(nv + 1, np.int64)      # out-half-edges grouped by origin ...
     for h in range(nh):
         vfirst[h_org[h] + 1] += 1
     for v in range(nv):
@@ -255,7 +270,7 @@ def boundary_cycles(xy, src, dst):
     pos = np.empty(nh, np.int64)
     for v in range(nv):
         lo, hi = vfirst[v], vfirst[v + 1]
-        for i in range(lo + 1, hi):           # insertion sort: vertices have few edges
+        for i in range(lo + 1, hi):           # ... then ordered around it: vertices have few
             h = rot[i]
             j = i - 1
             while j >= lo and (h_ang[rot[j]] > h_ang[h] or (h_ang[rot[j]] == h_ang[h] and h_lat[rot[j]] > h_lat[h])):
@@ -264,7 +279,6 @@ def boundary_cycles(xy, src, dst):
             rot[j + 1] = h
         for i in range(lo, hi):
             pos[rot[i]] = i
-    # next half-edge of the face on the left: at the head, the one just clockwise of the twin
     nxt = np.empty(nh, np.int64)
     for h in range(nh):
         t = h ^ 1
@@ -273,6 +287,14 @@ def boundary_cycles(xy, src, dst):
         if i < vfirst[v]:
             i = vfirst[v + 1] - 1
         nxt[h] = rot[i]
+    return h_org, nxt
+
+
+@numba.njit(cache=True)
+def _faces(h_org, nxt, vxy):
+    """The cycles of `nxt`: their points, starts, signed areas and whether every half-edge of a
+    cycle runs against its segment (odd)."""
+    nh = h_org.shape[0]
     cycle_of = np.full(nh, -1, np.int64)
     pts = np.empty((nh, 2))
     starts = np.empty(nh + 1, np.int64)
@@ -298,10 +320,18 @@ def boundary_cycles(xy, src, dst):
         against[nc] = all_against
         nc += 1
     starts[nc] = c
-    # Euler's formula for a plane map with C components: cycles = E - V + 2C
+    return pts[:c], starts[:nc + 1], area[:nc], against[:nc]
+
+
+@numba.njit(cache=True)
+def _vertices_and_components(nv, e_from, e_to):
+    """V - 2C of the graph of the sub-edges (V: vertices on some edge, C: its connected
+    components): a plane map has E - (V - 2C) face boundary cycles (Euler's formula)."""
     parent = np.arange(nv)
-    for e in range(ne):
+    used = np.zeros(nv, np.bool_)
+    for e in range(e_from.shape[0]):
         x, y = e_from[e], e_to[e]
+        used[x] = used[y] = True
         while parent[x] != x:
             parent[x] = parent[parent[x]]
             x = parent[x]
@@ -310,17 +340,13 @@ def boundary_cycles(xy, src, dst):
             y = parent[y]
         if x != y:
             parent[x] = y
-    used = np.zeros(nv, np.bool_)
-    for h in range(nh):
-        used[h_org[h]] = True
     verts, comps = 0, 0
     for v in range(nv):
         if used[v]:
             verts += 1
             if parent[v] == v:
                 comps += 1
-    ok = nc == ne - verts + 2 * comps
-    return pts[:c], starts[:nc + 1], area[:nc], against[:nc], ok
+    return verts - 2 * comps
 
 
 @numba.njit(cache=True)

@@ -15,8 +15,8 @@ DEFAULT_ROTATION_BINS = 720  # 0.5 degrees, the seed's resolution
 CLIPPER_RANGE = 1e3
 
 # The arrangement of a reduced convolution (hybridnest/arrangement.py) finds crossings on a
-# uniform grid of about GRID_FACTOR^2 cells per segment (1-4 measured within noise of each
-# other on the benchmark's coastline pairs, 2 the best).
+# uniform grid of about GRID_FACTOR^2 cells per segment (factors 1-4 measured within noise of
+# each other on the benchmark's coastline pairs, 2 the best).
 GRID_FACTOR = 2.0
 
 # Faces of that arrangement smaller than POCKET_AREA x the sum's area are never pockets: float
