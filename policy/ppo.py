@@ -328,10 +328,10 @@ def train(args: Args, kits: KitSource, out: Path, resume: Path | None = None, lo
         # the samples are seeded, so a resumed run rebuilds the same ones for its auxiliary loss
         imitation = imitation_batch(heuristic_samples(kits, args.imitation_samples, args.seed + 1000 * rank,
                                                       improving_only=args.imitation_improving_only))
-    if resume is None and imitation is not None:
-        imitate(core, imitation, args.imitation_epochs, args.imitation_lr, args.minibatch_size, args.seed,
-                log=log if rank == 0 else (lambda _: None))
-        if snapshot_every and rank == 0:   # the imitated prior, before any PPO update
+    if resume is None and imitation is not None and rank == 0:
+        # only rank 0 imitates: DDP (below) starts every rank from rank 0's weights
+        imitate(core, imitation, args.imitation_epochs, args.imitation_lr, args.minibatch_size, args.seed, log=log)
+        if snapshot_every:   # the imitated prior, before any PPO update
             out.parent.mkdir(parents=True, exist_ok=True)
             save_policy(core, snapshot_path(out, 0), {"update": 0, "env_steps": 0, "wall_s": 0.0,
                                                       "kits": kit_info or {}})
