@@ -203,19 +203,26 @@ def boundary_cycles(xy, src, dst):
 
 
 @numba.njit(cache=True)
+def grouped(keys, count):
+    """Counting sort of indices by key (keys in [0, count)): members[first[k]:first[k + 1]] are
+    the indices i with keys[i] == k, ascending."""
+    first = np.zeros(count + 1, np.int64)
+    for i in range(keys.shape[0]):
+        first[keys[i] + 1] += 1
+    for k in range(count):
+        first[k + 1] += first[k]
+    fill = first[:-1].copy()
+    members = np.empty(keys.shape[0], np.int64)
+    for i in range(keys.shape[0]):
+        members[fill[keys[i]]] = i
+        fill[keys[i]] += 1
+    return first, members
+
+
+@numba.njit(cache=True)
 def _sub_edges(recs, n, k):
     """The pieces of the k segments between consecutive vertices on them: (from, to, segment)."""
-    first = np.zeros(k + 1, np.int64)          # records grouped by segment (counting sort) ...
-    for r in range(n):
-        first[int(recs[r, 0]) + 1] += 1
-    for s in range(k):
-        first[s + 1] += first[s]
-    fill = first[:-1].copy()
-    by_seg = np.empty(n, np.int64)
-    for r in range(n):
-        s = int(recs[r, 0])
-        by_seg[fill[s]] = r
-        fill[s] += 1
+    first, by_seg = grouped(recs[:n, 0].astype(np.int64), k)    # records by segment ...
     e_from = np.empty(n, np.int64)
     e_to = np.empty(n, np.int64)
     e_seg = np.empty(n, np.int64)
@@ -257,16 +264,7 @@ def _next_half_edges(nv, e_from, e_to, e_seg, mxy, msrc, mdst):
         h_org[2 * e], h_org[2 * e + 1] = e_from[e], e_to[e]
         h_ang[2 * e], h_ang[2 * e + 1] = math.atan2(dy, dx), math.atan2(-dy, -dx)
         h_lat[2 * e], h_lat[2 * e + 1] = s, -s - 1
-    vfirst = np.zeros(nv + 1, np.int64)      # out-half-edges grouped by origin ...
-    for h in range(nh):
-        vfirst[h_org[h] + 1] += 1
-    for v in range(nv):
-        vfirst[v + 1] += vfirst[v]
-    vfill = vfirst[:-1].copy()
-    rot = np.empty(nh, np.int64)
-    for h in range(nh):
-        rot[vfill[h_org[h]]] = h
-        vfill[h_org[h]] += 1
+    vfirst, rot = grouped(h_org, nv)         # out-half-edges by origin ...
     pos = np.empty(nh, np.int64)
     for v in range(nv):
         lo, hi = vfirst[v], vfirst[v + 1]

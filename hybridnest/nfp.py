@@ -29,7 +29,7 @@ import shapely
 from manifold3d import CrossSection, OpType
 
 from .constants import MAX_SLABS, POCKET_AREA, SLAB_DEGREES, SLAB_VERTICES
-from .arrangement import boundary_cycles, interior_point
+from .arrangement import boundary_cycles, grouped, interior_point
 from .decompose import convex_pieces
 from .geometry import Ring, _segments_cross, region, region_rings, rotate, signed_area
 from .verify import pair_problem
@@ -164,17 +164,7 @@ def convolution(P, Q):
     n, m = P.shape[0], Q.shape[0]
     src, dst = convolution_segments(P, Q, False)
     cnt = src.shape[0]
-    # out-edges of every node, grouped (counting sort: nodes are dense, at most n*m)
-    first = np.zeros(n * m + 1, np.int64)
-    for e in range(cnt):
-        first[src[e] + 1] += 1
-    for v in range(n * m):
-        first[v + 1] += first[v]
-    fill = first[:-1].copy()
-    out_edges = np.empty(cnt, np.int64)
-    for e in range(cnt):
-        out_edges[fill[src[e]]] = e
-        fill[src[e]] += 1
+    first, out_edges = grouped(src, n * m)   # out-edges of every node (nodes are dense)
     used = np.zeros(cnt, np.bool_)
     pts = np.empty((cnt, 2))
     starts = np.empty(cnt + 1, np.int64)
