@@ -38,12 +38,19 @@ def _param(px, py, ax, ay, bx, by):
 
 
 @numba.njit(cache=True, inline="always")
+def _room(rows, n):
+    """`rows` with room for row n: itself, or a copy twice as long when full."""
+    if n < rows.shape[0]:
+        return rows
+    bigger = np.empty((2 * n, rows.shape[1]))
+    bigger[:n] = rows
+    return bigger
+
+
+@numba.njit(cache=True, inline="always")
 def _push(recs, n, seg, t, vid):
     """Append (segment, parameter, vertex) to a growable record array; returns it and n + 1."""
-    if n == recs.shape[0]:
-        bigger = np.empty((2 * n, 3))
-        bigger[:n] = recs
-        recs = bigger
+    recs = _room(recs, n)
     recs[n, 0], recs[n, 1], recs[n, 2] = seg, t, vid
     return recs, n + 1
 
@@ -102,24 +109,23 @@ def _split_records(xy, src, dst):
     g = max(1, int(GRID_FACTOR * math.sqrt(k)))
     cw = max(box[:, 2].max() - lo_x, box[:, 3].max() - lo_y) / g * (1 + 1e-9) + 1e-300
     cells = np.empty((k, 4), np.int64)
-    first = np.zeros(g * g + 1, np.int64)
+    entries = 0
     for s in range(k):
         cells[s, 0] = min(g - 1, int((box[s, 0] - lo_x) / cw))
         cells[s, 1] = min(g - 1, int((box[s, 1] - lo_y) / cw))
         cells[s, 2] = min(g - 1, int((box[s, 2] - lo_x) / cw))
         cells[s, 3] = min(g - 1, int((box[s, 3] - lo_y) / cw))
-        for cx in range(cells[s, 0], cells[s, 2] + 1):
-            for cy in range(cells[s, 1], cells[s, 3] + 1):
-                first[cx * g + cy + 1] += 1
-    for c in range(g * g):
-        first[c + 1] += first[c]
-    fill = first[:-1].copy()
-    entry = np.empty(first[-1], np.int64)
+        entries += (cells[s, 2] - cells[s, 0] + 1) * (cells[s, 3] - cells[s, 1] + 1)
+    entry_cell = np.empty(entries, np.int64)     # (cell, segment) for every cell a box covers
+    entry_seg = np.empty(entries, np.int64)
+    u = 0
     for s in range(k):
         for cx in range(cells[s, 0], cells[s, 2] + 1):
             for cy in range(cells[s, 1], cells[s, 3] + 1):
-                entry[fill[cx * g + cy]] = s
-                fill[cx * g + cy] += 1
+                entry_cell[u], entry_seg[u] = cx * g + cy, s
+                u += 1
+    first, order = grouped(entry_cell, g * g)
+    entry = entry_seg[order]
     for c in range(g * g):
         cx, cy = c // g, c % g
         for u in range(first[c], first[c + 1]):
@@ -157,10 +163,7 @@ def _test_pair(seg, src, dst, s1, s2, recs, n, nv, vxy):
     cross34 = (d3 > 0 and d4 < 0) or (d3 < 0 and d4 > 0)
     if cross12 and cross34:
         t1, t2 = d1 / (d1 - d2), d3 / (d3 - d4)
-        if nv == vxy.shape[0]:
-            bigger = np.empty((2 * nv, 2))
-            bigger[:nv] = vxy
-            vxy = bigger
+        vxy = _room(vxy, nv)
         vxy[nv, 0], vxy[nv, 1] = ax + t1 * (bx - ax), ay + t1 * (by - ay)
         recs, n = _push(recs, n, s1, t1, nv)
         recs, n = _push(recs, n, s2, t2, nv)

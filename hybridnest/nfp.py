@@ -216,7 +216,9 @@ def _node_points(P, Q, src, dst, first_id):
 
 @numba.njit(cache=True)
 def _in_ring(px, py, pts, s, e, dx, dy):
-    """Even-odd test of (px, py) against the ring pts[s:e] translated by (dx, dy)."""
+    """Even-odd test of (px, py) against the ring pts[s:e] translated by (dx, dy). The pocket
+    test's points lie off every contact, so it skips the boundary test of verify._inside (which
+    made the pocket tests ~3x slower)."""
     inside = False
     j = e - 1
     for i in range(s, e):
