@@ -32,7 +32,7 @@ from .constants import MAX_SLABS, POCKET_AREA, SLAB_DEGREES, SLAB_VERTICES
 from .arrangement import boundary_cycles, grouped, interior_point
 from .decompose import convex_pieces
 from .geometry import Ring, _segments_cross, region, region_rings, rotate, signed_area
-from .verify import pair_problem
+from .verify import _in_material, _in_ring, pair_problem
 
 
 @numba.njit(cache=True)
@@ -215,23 +215,6 @@ def _node_points(P, Q, src, dst, first_id):
 
 
 @numba.njit(cache=True)
-def _in_ring(px, py, pts, s, e, dx, dy):
-    """Even-odd test of (px, py) against the ring pts[s:e] translated by (dx, dy). The pocket
-    test's points lie off every contact, so it skips the boundary test of verify._inside (which
-    made the pocket tests ~3x slower)."""
-    inside = False
-    j = e - 1
-    for i in range(s, e):
-        ay, by = pts[j, 1] + dy, pts[i, 1] + dy
-        if (ay > py) != (by > py):
-            ax, bx = pts[j, 0] + dx, pts[i, 0] + dx
-            if ax + (py - ay) * (bx - ax) / (by - ay) > px:
-                inside = not inside
-        j = i
-    return inside
-
-
-@numba.njit(cache=True)
 def _overlaps(a_pts, a_starts, b, x, y, first):
     """Whether B + (x, y) overlaps A's material (A: rings packed as a_pts[a_starts[r]:...],
     outline first; B: a filled outline), for (x, y) off every contact (inside a face of the
@@ -240,17 +223,10 @@ def _overlaps(a_pts, a_starts, b, x, y, first):
     m, nr = b.shape[0], a_starts.shape[0] - 1
     for k in range(m):
         j = (first + k) % m
-        px, py = b[j, 0] + x, b[j, 1] + y
-        if _in_ring(px, py, a_pts, a_starts[0], a_starts[1], 0.0, 0.0):
-            in_hole = False
-            for r in range(1, nr):
-                if _in_ring(px, py, a_pts, a_starts[r], a_starts[r + 1], 0.0, 0.0):
-                    in_hole = True
-                    break
-            if not in_hole:
-                return True, j
+        if _in_material(b[j, 0] + x, b[j, 1] + y, a_pts, a_starts, 0.0, 0.0, False):
+            return True, j
     for i in range(a_pts.shape[0]):
-        if _in_ring(a_pts[i, 0], a_pts[i, 1], b, 0, m, x, y):
+        if _in_ring(a_pts[i, 0], a_pts[i, 1], b, 0, m, x, y, False):
             return True, first
     for r in range(nr):
         s, e = a_starts[r], a_starts[r + 1]

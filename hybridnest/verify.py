@@ -51,44 +51,52 @@ def _rings_min_d2(a, b, stop_below):
 
 
 @numba.njit(cache=True)
-def _inside(px, py, ring):
-    """Strictly inside (ray casting; a point on the boundary counts as outside)."""
-    n = ring.shape[0]
+def _in_ring(px, py, pts, s, e, dx, dy, strict):
+    """Even-odd test of (px, py) against the ring pts[s:e] translated by (dx, dy). With `strict`
+    a point on the boundary counts as outside (touching is allowed); without it the distance
+    test is skipped, ~3x faster, for points known to lie off every boundary (the NFP's pocket
+    tests)."""
     inside = False
-    for i in range(n):
-        ax, ay, bx, by = ring[i, 0], ring[i, 1], ring[(i + 1) % n, 0], ring[(i + 1) % n, 1]
-        if _point_segment_d2(px, py, ax, ay, bx, by) == 0.0:
+    j = e - 1
+    for i in range(s, e):
+        ay, by = pts[j, 1] + dy, pts[i, 1] + dy
+        if strict and _point_segment_d2(px, py, pts[j, 0] + dx, ay, pts[i, 0] + dx, by) == 0.0:
             return False
         if (ay > py) != (by > py):
-            x = ax + (py - ay) * (bx - ax) / (by - ay)
-            if x > px:
+            ax, bx = pts[j, 0] + dx, pts[i, 0] + dx
+            if ax + (py - ay) * (bx - ax) / (by - ay) > px:
                 inside = not inside
+        j = i
     return inside
 
 
 @numba.njit(cache=True)
-def _any_in_packed_material(points, outline, holes, starts):
-    """`_any_in_material` on holes packed into one array (hole k: holes[starts[k]:starts[k+1]])."""
+def _in_material(px, py, pts, starts, dx, dy, strict):
+    """Is (px, py) inside the material of rings packed as pts[starts[r]:starts[r + 1]] (outline
+    first, then holes), translated by (dx, dy)? `strict` as for `_in_ring`."""
+    if not _in_ring(px, py, pts, starts[0], starts[1], dx, dy, strict):
+        return False
+    for r in range(1, starts.shape[0] - 1):
+        if _in_ring(px, py, pts, starts[r], starts[r + 1], dx, dy, strict):
+            return False
+    return True
+
+
+@numba.njit(cache=True)
+def _any_in_packed_material(points, pts, starts):
+    """Does any of `points` lie strictly inside the material of the packed rings?"""
     for p in range(points.shape[0]):
-        px, py = points[p, 0], points[p, 1]
-        if _inside(px, py, outline):
-            in_hole = False
-            for k in range(starts.shape[0] - 1):
-                if _inside(px, py, holes[starts[k]:starts[k + 1]]):
-                    in_hole = True
-                    break
-            if not in_hole:
-                return True
+        if _in_material(points[p, 0], points[p, 1], pts, starts, 0.0, 0.0, True):
+            return True
     return False
 
 
 def _any_in_material(points: np.ndarray, rings: list[np.ndarray]) -> bool:
     """Does any point lie strictly inside the material of `rings` (outline, then holes)?"""
-    holes = rings[1:]
-    packed = np.vstack(holes) if holes else np.empty((0, 2))
-    starts = np.cumsum([0] + [len(h) for h in holes]).astype(np.int64)
+    pts = rings[0] if len(rings) == 1 else np.vstack(rings)
+    starts = np.cumsum([0] + [len(r) for r in rings]).astype(np.int64)
     return _any_in_packed_material(np.ascontiguousarray(points, dtype=np.float64),
-                                   np.ascontiguousarray(rings[0], dtype=np.float64), packed, starts)
+                                   np.ascontiguousarray(pts, dtype=np.float64), starts)
 
 
 @numba.njit(cache=True)
