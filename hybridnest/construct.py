@@ -27,16 +27,17 @@ RotationDraw = Callable[[int, float | None, np.random.Generator], float]
 
 def insert_copies(inst: Instance, cache: NFPCache, draw_rotation: RotationDraw, layout: Layout,
                   order: Iterable[int], present: np.ndarray, rng: np.random.Generator, tries: int,
-                  has_rotation: bool) -> float | None:
+                  has_rotation: bool, aspect: float | None = None) -> float | None:
     """Put the copies of `order` back one by one at their least-box point of ∂F (against the
     copies flagged in `present`, which grows); rotations are drawn from the copies' current ones
-    when `has_rotation`. Returns the final panel cost, None on failure."""
+    when `has_rotation`; `aspect` as for `best_placement`. Returns the final cost of the last
+    placement (the panel cost without `aspect`), None on failure."""
     cost = None
     for c in order:
         c = int(c)
         for _ in range(tries):
             rot = draw_rotation(inst.copies[c], float(layout.rotation[c]) if has_rotation else None, rng)
-            p = best_placement(inst, cache, layout, c, rot, rng, present)
+            p = best_placement(inst, cache, layout, c, rot, rng, present, aspect=aspect)
             if p is not None:
                 break
         else:
@@ -47,13 +48,16 @@ def insert_copies(inst: Instance, cache: NFPCache, draw_rotation: RotationDraw, 
 
 
 def construct(inst: Instance, cache: NFPCache, draw_rotation: RotationDraw,
-              rng: np.random.Generator) -> Layout:
-    """Random order and rotations; each copy goes to the least-cost point of ∂F. Raises
-    NoLayout when CONSTRUCT_ATTEMPTS orders all fail (only a tight panel bound can do that)."""
+              rng: np.random.Generator, aspect: float | None = None) -> Layout:
+    """Random order and rotations; each copy goes to the least-cost point of ∂F. The plain
+    least-area greedy grows strips once a kit has many copies (a copy added at the short end
+    enlarges the box least), which no later move undoes; `aspect` aims the greedy at a box of
+    that shape instead. Raises NoLayout when CONSTRUCT_ATTEMPTS orders all fail (only a tight
+    panel bound can do that)."""
     n = len(inst.copies)
     layout = Layout(np.zeros(n), np.zeros((n, 2)))
     for _ in range(CONSTRUCT_ATTEMPTS):
         if insert_copies(inst, cache, draw_rotation, layout, rng.permutation(n), np.zeros(n, bool),
-                         rng, 8, False) is not None:
+                         rng, 8, False, aspect) is not None:
             return layout
     raise NoLayout(f"no layout of the kit within the panel bounds found in {CONSTRUCT_ATTEMPTS} attempts")

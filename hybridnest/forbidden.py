@@ -70,19 +70,27 @@ def _candidates(rings: list[Ring], box: np.ndarray, others: np.ndarray) -> np.nd
     return np.vstack([starts, *extra])
 
 
-def evaluate(inst: Instance, points: np.ndarray, box: np.ndarray, others: np.ndarray | None):
+def evaluate(inst: Instance, points: np.ndarray, box: np.ndarray, others: np.ndarray | None,
+             aspect: float | None = None):
     """Panel cost (the bounding-box area without constraints; inf where the panel is exceeded)
     and gravity of placing a copy whose box (at translation 0) is `box` at each of `points`,
-    next to fixed copies whose joint box is `others` (None when alone)."""
+    next to fixed copies whose joint box is `others` (None when alone). With `aspect` (>= 1, an
+    unconstrained panel only) the cost is instead the area of the least rectangle of that aspect
+    ratio, either way up, around the box: what a constructive start aimed at that shape grows."""
     x0, y0 = points[:, 0] + box[0], points[:, 1] + box[1]
     x1, y1 = points[:, 0] + box[2], points[:, 1] + box[3]
     if others is None:
-        return panel_cost(inst.panel, inst.margin, x1 - x0, y1 - y0, inst.length_scale), np.zeros(len(points))
-    w = np.maximum(x1, others[2]) - np.minimum(x0, others[0])
-    h = np.maximum(y1, others[3]) - np.minimum(y0, others[1])
-    cx, cy = (others[0] + others[2]) / 2, (others[1] + others[3]) / 2
-    g = ((x0 + x1) / 2 - cx) ** 2 + ((y0 + y1) / 2 - cy) ** 2
-    return panel_cost(inst.panel, inst.margin, w, h, inst.length_scale), g
+        w, h, g = x1 - x0, y1 - y0, np.zeros(len(points))
+    else:
+        w = np.maximum(x1, others[2]) - np.minimum(x0, others[0])
+        h = np.maximum(y1, others[3]) - np.minimum(y0, others[1])
+        cx, cy = (others[0] + others[2]) / 2, (others[1] + others[3]) / 2
+        g = ((x0 + x1) / 2 - cx) ** 2 + ((y0 + y1) / 2 - cy) ** 2
+    cost = panel_cost(inst.panel, inst.margin, w, h, inst.length_scale)
+    if aspect is not None and not inst.panel.bounded:
+        cost = np.where(np.isfinite(cost), np.minimum(np.maximum(w, aspect * h) ** 2,
+                                                      np.maximum(h, aspect * w) ** 2) / aspect, cost)
+    return cost, g
 
 
 def others_box(inst: Instance, layout: Layout, c: int, present: np.ndarray | None = None):
@@ -97,20 +105,21 @@ def others_box(inst: Instance, layout: Layout, c: int, present: np.ndarray | Non
 
 def best_placement(inst: Instance, cache: NFPCache, layout: Layout, c: int, rot: float,
                    rng: np.random.Generator, present: np.ndarray | None = None,
-                   rings: list[Ring] | None = None) -> Placement | None:
+                   rings: list[Ring] | None = None, aspect: float | None = None) -> Placement | None:
     """The point of ∂F of least panel cost (ties: nearest the others' centre, then random); None
-    when no point of ∂F fits the panel."""
+    when no point of ∂F fits the panel. `aspect`: the cost of `evaluate` aimed at that shape
+    (the candidates are then a heuristic: its minimum on an edge can lie between them)."""
     box = rotated_box(inst, inst.copies[c], rot)
     others = others_box(inst, layout, c, present)
     if others is None:
-        cost = float(evaluate(inst, np.zeros((1, 2)), box, None)[0][0])
+        cost = float(evaluate(inst, np.zeros((1, 2)), box, None, aspect)[0][0])
         return Placement(np.zeros(2), cost, 0.0) if np.isfinite(cost) else None
     if rings is None:
         rings = forbidden_boundary(inst, cache, layout, c, rot, present)
     if not rings:
         return None
     pts = _candidates(rings, box, others)
-    cost, grav = evaluate(inst, pts, box, others)
+    cost, grav = evaluate(inst, pts, box, others, aspect)
     ok = np.isfinite(cost)
     if not ok.any():
         return None

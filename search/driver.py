@@ -110,7 +110,8 @@ def run_worker(inst: Instance, seed: int, worker: int, budget_s: float | None, m
         elif len(elite) and rng.random() < cfg.elite_rate or (res.episodes == 0 and len(elite)):
             layout = elite.sample(rng)
         else:
-            layout = construct(inst, cache, rotations.draw, rng)
+            aspect = cfg.aspect_max ** rng.random() if cfg.aspect_starts and rng.random() < cfg.aspect_starts else None
+            layout = construct(inst, cache, rotations.draw, rng, aspect)
         cost = layout_cost(inst, layout)
         return Episode(layout, cost, cost, layout)
 

@@ -8,7 +8,7 @@ from hybridnest.geometry import rotate
 from hybridnest.nfp_cache import NFPCache
 from hybridnest.verify import layout_problems
 from search.config import SearchConfig
-from hybridnest.layout import layout_cost
+from hybridnest.layout import bounding_box, layout_cost
 from hybridnest.construct import construct
 from search.proposals import RotationProposal, ruin_and_recreate
 
@@ -70,3 +70,23 @@ def test_final_phase_starts_every_episode_from_the_best(monkeypatch, final_share
     assert res.episodes >= 10
     assert bool(built) == constructs   # elite_rate 0: only the final phase keeps episodes on the best
     assert res.occupancy >= inst.total_area / layout_cost(inst, warm) * (1 - 1e-12)
+
+
+def test_aimed_starts_keep_the_box_shape():
+    # 20 copies: the plain least-area greedy grows a strip (a copy at the short end enlarges
+    # the box least); a start aimed at aspect a stays near a x 1, and valid
+    tri = [[0, 0], [10, 0], [7, 4], [2, 6]]
+    inst = load_instance({"items": [{"outline": [[0, 0], [10, 0], [10, 7], [0, 7]], "quantity": 12},
+                                    {"outline": tri, "quantity": 8}]})
+    cache, rotations = NFPCache(inst), RotationProposal(inst, SearchConfig())
+
+    def ratio(aspect, seed):
+        layout = construct(inst, cache, rotations.draw, np.random.default_rng(seed), aspect)
+        assert not layout_problems(inst, layout)
+        x0, y0, x1, y1 = bounding_box(inst, layout)
+        return max(x1 - x0, y1 - y0) / min(x1 - x0, y1 - y0)
+
+    assert ratio(None, 1) > 4
+    for seed in (1, 2):
+        assert ratio(1.0, seed) < 1.1
+        assert 1.8 < ratio(2.0, seed) < 2.3
