@@ -44,6 +44,13 @@ DENSE_TOLERANCE = 2e-4
 # above Clipper2's rounding (see CLIPPER_RANGE). The verifier can then be strict.
 COLLISION_MARGIN = 1e-6
 
+# NFPs kept turned into their fixed copy's orientation (an LRU per cache): a move of one copy
+# reads the NFPs against every other copy, so with many copies turning them was most of a move.
+ORIENTED_NFPS = 4096
+
+# Boxes of turned outlines remembered per instance (layout.rotated_box) before the memo restarts.
+BOX_MEMO = 100_000
+
 # The verifier accepts a spacing shortfall of at most this (relative) amount: float round-off.
 VERIFY_TOLERANCE = 1e-9
 

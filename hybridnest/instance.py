@@ -64,6 +64,11 @@ class Instance:
     def total_area(self) -> float:
         return sum(it.area * it.quantity for it in self.items)
 
+    @cached_property
+    def box_memo(self) -> dict[tuple[int, float], np.ndarray]:
+        """layout.rotated_box's memo: (item, rotation) -> the turned outline's box."""
+        return {}
+
     @cached_property   # asked for by every placement check
     def length_scale(self) -> float:
         """An upper bound on any sensible layout's extent: the sum of copy diameters + spacing."""

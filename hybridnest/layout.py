@@ -6,6 +6,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from .constants import BOX_MEMO
 from .geometry import min_area_rect_angle, rotate, rotation_matrix
 from .instance import Instance
 from .panel import panel_cost, panel_size
@@ -36,19 +37,23 @@ def placed_rings(inst: Instance, layout: Layout, c: int) -> list[np.ndarray]:
 
 
 def rotated_box(inst: Instance, k: int, rotation: float) -> np.ndarray:
-    """[xmin, ymin, xmax, ymax] of item k's outline turned by `rotation`, untranslated."""
-    r = rotate(inst.items[k].outline, rotation)
-    return np.array([*r.min(0), *r.max(0)])
+    """[xmin, ymin, xmax, ymax] of item k's outline turned by `rotation`, untranslated
+    (read-only: memoized, every layout's box is made of these)."""
+    memo = inst.box_memo
+    box = memo.get((k, rotation))
+    if box is None:
+        if len(memo) >= BOX_MEMO:
+            memo.clear()
+        r = rotate(inst.items[k].outline, rotation)
+        box = memo[(k, rotation)] = np.array([*r.min(0), *r.max(0)])
+        box.flags.writeable = False
+    return box
 
 
 def copy_boxes(inst: Instance, layout: Layout) -> np.ndarray:
     """(n, 4) boxes [xmin, ymin, xmax, ymax] of the placed outlines."""
-    out = np.empty((len(layout.rotation), 4))
-    for c, k in enumerate(inst.copies):
-        out[c] = rotated_box(inst, k, float(layout.rotation[c]))
-        out[c, 0::2] += layout.translation[c, 0]
-        out[c, 1::2] += layout.translation[c, 1]
-    return out
+    boxes = np.array([rotated_box(inst, k, float(r)) for k, r in zip(inst.copies, layout.rotation)])
+    return boxes + np.tile(layout.translation, 2)
 
 
 def bounding_box(inst: Instance, layout: Layout) -> np.ndarray:

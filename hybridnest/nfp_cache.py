@@ -10,11 +10,13 @@ keep the true outlines `spacing` apart.
 from __future__ import annotations
 
 import time
+from collections import OrderedDict
+from typing import NamedTuple
 
 import numpy as np
 import shapely
 
-from .constants import CLIPPER_RANGE, COLLISION_MARGIN, DENSE_OUTLINE, DENSE_TOLERANCE
+from .constants import CLIPPER_RANGE, COLLISION_MARGIN, DENSE_OUTLINE, DENSE_TOLERANCE, ORIENTED_NFPS
 from .geometry import Ring, diameter, offset_polygon, oriented, rotate, signed_area
 from .instance import Instance
 from .nfp import Shape, no_fit_polygon
@@ -38,6 +40,14 @@ def collision_rings(inst: Instance, k: int, scale: float) -> list[Ring]:
     return [outer] + [r for r in rings if signed_area(r) < 0]
 
 
+class OrientedNFP(NamedTuple):
+    """NFP(R_a A, R_b B) for A at translation 0: its rings, every ring edge as a row
+    (x0, y0, x1, y1; rings in order), and its box [xmin, ymin, xmax, ymax]."""
+    rings: list[Ring]
+    edges: np.ndarray
+    box: np.ndarray
+
+
 def _angle_key(degrees: float) -> float:
     return round(degrees % 360.0, 9) % 360.0
 
@@ -47,6 +57,7 @@ class NFPCache:
         self.scale = CLIPPER_RANGE / inst.length_scale
         self.shapes = [Shape(collision_rings(inst, k, self.scale)) for k in range(len(inst.items))]
         self._store: dict[tuple[int, int, float], list[Ring]] = {}
+        self._oriented: OrderedDict[tuple[int, int, float, float], OrientedNFP] = OrderedDict()
         self.computed = 0
         self.compute_s = 0.0   # time spent computing NFPs
 
@@ -72,6 +83,22 @@ class NFPCache:
             self.compute_s += time.perf_counter() - t0
         return hit
 
+    def oriented(self, a: int, rot_a: float, b: int, rot_b: float) -> OrientedNFP:
+        """NFP of item a at rotation rot_a (translation 0) for item b moving at rotation rot_b."""
+        key = (a, b, rot_a, rot_b)
+        hit = self._oriented.get(key)
+        if hit is not None:
+            self._oriented.move_to_end(key)
+            return hit
+        rings = [rotate(r, rot_a) for r in self.get(a, b, rot_b - rot_a)]
+        pts = np.vstack(rings)
+        hit = OrientedNFP(rings, np.vstack([np.hstack([r, np.roll(r, -1, axis=0)]) for r in rings]),
+                          np.concatenate([pts.min(0), pts.max(0)]))
+        self._oriented[key] = hit
+        if len(self._oriented) > ORIENTED_NFPS:
+            self._oriented.popitem(last=False)
+        return hit
+
     def placed(self, a: int, rot_a: float, pos_a: np.ndarray, b: int, rot_b: float) -> list[Ring]:
         """NFP of item a placed at (rot_a, pos_a) for item b moving at rotation rot_b."""
-        return [rotate(r, rot_a) + pos_a for r in self.get(a, b, rot_b - rot_a)]
+        return [r + pos_a for r in self.oriented(a, rot_a, b, rot_b).rings]

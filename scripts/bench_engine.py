@@ -7,7 +7,7 @@
     reduced convolution's arrangement).
 (b) one full relocate move with a warm cache on an 8-item layout (forbidden region, candidates,
     evaluation), median over many moves; on land8 and pcb8.
-(c) moves/s of one worker in a real `solve` of the 8-item examples.
+(c) moves/s of one worker in a real `solve` of the 8-item examples and of a 22-copy Q kit.
 
     python scripts/bench_engine.py [--pairs 50] [--solve-s 20]
 """
@@ -113,11 +113,11 @@ def bench_move(name: str, moves: int = 300) -> float:
     return ms
 
 
-def bench_solve(name: str, seconds: float) -> float:
-    inst = load_instance(ROOT / "examples" / f"{name}.json")
+def bench_solve(path: str, seconds: float) -> float:
+    inst = load_instance(ROOT / path)
     sol = solve(inst, budget=seconds, workers=1, seed=0)
     rate = sol.stats["moves"] / sol.stats["wall_s"]
-    print(f"(c) {name}: solve {seconds:.0f}s, 1 worker: {sol.stats['moves']} moves, {rate:.0f} moves/s, "
+    print(f"(c) {inst.name} ({len(inst.copies)} copies): solve {seconds:.0f}s, 1 worker: {sol.stats['moves']} moves, {rate:.0f} moves/s, "
           f"{sol.stats['nfps_computed']} NFPs computed, occupancy {sol.occupancy:.2%}")
     return rate
 
@@ -130,8 +130,9 @@ def main() -> None:
     out = bench_pairs(args.pairs)
     out["move_warm_ms_p8"] = round(bench_move("pcb8"), 3)
     out["move_warm_ms_land8"] = round(bench_move("land8"), 3)
-    out["moves_per_s_p8"] = round(bench_solve("pcb8", args.solve_s), 1)
-    out["moves_per_s_land8"] = round(bench_solve("land8", args.solve_s), 1)
+    out["moves_per_s_p8"] = round(bench_solve("examples/pcb8.json", args.solve_s), 1)
+    out["moves_per_s_land8"] = round(bench_solve("examples/land8.json", args.solve_s), 1)
+    out["moves_per_s_q22"] = round(bench_solve("benchmarks/q/q_03.json", args.solve_s), 1)
     print(json.dumps(out))
 
 

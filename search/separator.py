@@ -89,19 +89,14 @@ class Overlaps:
         """The no-fit polygons of copy c at rotation `rot` against every other copy, packed for
         `depths` (built once per pose search, evaluated many times)."""
         copies, lay = self.inst.copies, self.layout
-        edges, first, boxes, cols = [], [0], [], []
-        for j in range(len(copies)):
-            if j == c:
-                continue
-            nfp = self.cache.placed(copies[j], float(lay.rotation[j]), lay.translation[j], copies[c], rot)
-            pts = np.vstack(nfp)
-            boxes.append((*pts.min(0), *pts.max(0)))
-            edges += [np.hstack([r, np.roll(r, -1, axis=0)]) for r in nfp]
-            first.append(first[-1] + len(pts))
-            cols.append(j)
+        cols = [j for j in range(len(copies)) if j != c]
         if not cols:
             return None
-        return np.vstack(edges), np.array(first, dtype=np.int64), np.array(boxes), cols
+        nfps = [self.cache.oriented(copies[j], float(lay.rotation[j]), copies[c], rot) for j in cols]
+        shift = np.tile(lay.translation[cols], 2)   # (x, y, x, y) per other copy
+        edges = np.vstack([n.edges for n in nfps]) + np.repeat(shift, [len(n.edges) for n in nfps], axis=0)
+        first = np.concatenate([[0], np.cumsum([len(n.edges) for n in nfps])]).astype(np.int64)
+        return edges, first, np.array([n.box for n in nfps]) + shift, cols
 
     def depths(self, target: tuple | None, points: np.ndarray) -> np.ndarray:
         """(m, n) depths of the target's copy at `points` into every other copy (0 for itself)."""

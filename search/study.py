@@ -32,6 +32,8 @@ def suggest(trial: optuna.Trial, base: SearchConfig) -> SearchConfig:
         elite_fraction=trial.suggest_float("elite_fraction", 1e-4, 1e-2, log=True),
         elite_rate=trial.suggest_float("elite_rate", 0.0, 0.9),
         final_share=trial.suggest_float("final_share", 0.0, 0.5),
+        aspect_starts=trial.suggest_float("aspect_starts", 0.0, 1.0),
+        aspect_max=trial.suggest_float("aspect_max", 1.0, 4.0),
         boundary_pick=trial.suggest_float("boundary_pick", 0.0, 1.0),
         ruin_rate=trial.suggest_float("ruin_rate", 0.0, 0.5),
         side_ruin=trial.suggest_float("side_ruin", 0.0, 1.0),
