@@ -38,6 +38,14 @@ def rotate(points: np.ndarray, degrees: float) -> np.ndarray:
     return points @ rotation_matrix(degrees).T
 
 
+def packed_rings(rings: list[Ring]) -> tuple[np.ndarray, np.ndarray]:
+    """Rings as one contiguous array and their starts (ring r: pts[starts[r]:starts[r + 1]]),
+    the form the numba kernels take."""
+    pts = rings[0] if len(rings) == 1 else np.vstack(rings)
+    starts = np.cumsum([0] + [len(r) for r in rings]).astype(np.int64)
+    return np.ascontiguousarray(pts, dtype=np.float64), starts
+
+
 def convex_hull(points: np.ndarray) -> np.ndarray:
     """Counter-clockwise hull (Andrew's monotone chain), collinear points dropped."""
     pts = np.unique(points, axis=0)

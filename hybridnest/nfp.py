@@ -31,7 +31,7 @@ from manifold3d import CrossSection, OpType
 from .constants import MAX_SLABS, POCKET_AREA, SLAB_DEGREES, SLAB_VERTICES
 from .arrangement import boundary_cycles, grouped, interior_point
 from .decompose import convex_pieces
-from .geometry import Ring, _segments_cross, region, region_rings, rotate, signed_area
+from .geometry import Ring, _segments_cross, packed_rings, region, region_rings, rotate, signed_area
 from .verify import _in_material, _in_ring, pair_problem
 
 
@@ -259,9 +259,8 @@ def _sum_rings(a: Shape, b: Shape) -> list[Ring] | None:
         return None
     outer = int(np.argmin(area))
     rings = [pts[starts[outer]:starts[outer + 1]][::-1]]
-    a_starts = np.cumsum([0] + [len(r) for r in a.rings])
-    a_pts, least = np.concatenate(a.rings), POCKET_AREA * -area[outer]
-    for c in _pockets(pts, starts, area, against, least, a_pts, a_starts, b.rings[0]):
+    a_pts, a_starts = packed_rings(a.rings)
+    for c in _pockets(pts, starts, area, against, POCKET_AREA * -area[outer], a_pts, a_starts, b.rings[0]):
         rings.append(pts[starts[c]:starts[c + 1]][::-1])
     return rings
 

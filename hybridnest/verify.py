@@ -15,7 +15,7 @@ import numba
 import numpy as np
 
 from .constants import VERIFY_TOLERANCE
-from .geometry import _segments_cross, rotate
+from .geometry import _segments_cross, packed_rings, rotate
 from .instance import Instance
 from .layout import Layout, copy_boxes, placed_rings
 from .panel import fits
@@ -93,10 +93,7 @@ def _any_in_packed_material(points, pts, starts):
 
 def _any_in_material(points: np.ndarray, rings: list[np.ndarray]) -> bool:
     """Does any point lie strictly inside the material of `rings` (outline, then holes)?"""
-    pts = rings[0] if len(rings) == 1 else np.vstack(rings)
-    starts = np.cumsum([0] + [len(r) for r in rings]).astype(np.int64)
-    return _any_in_packed_material(np.ascontiguousarray(points, dtype=np.float64),
-                                   np.ascontiguousarray(pts, dtype=np.float64), starts)
+    return _any_in_packed_material(np.ascontiguousarray(points, dtype=np.float64), *packed_rings(rings))
 
 
 @numba.njit(cache=True)

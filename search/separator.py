@@ -94,8 +94,9 @@ class Overlaps:
             return None
         nfps = [self.cache.oriented(copies[j], float(lay.rotation[j]), copies[c], rot) for j in cols]
         shift = np.tile(lay.translation[cols], 2)   # (x, y, x, y) per other copy
-        edges = np.vstack([n.edges for n in nfps]) + np.repeat(shift, [len(n.edges) for n in nfps], axis=0)
-        first = np.concatenate([[0], np.cumsum([len(n.edges) for n in nfps])]).astype(np.int64)
+        counts = [len(n.edges) for n in nfps]
+        edges = np.vstack([n.edges for n in nfps]) + np.repeat(shift, counts, axis=0)
+        first = np.concatenate([[0], np.cumsum(counts)]).astype(np.int64)
         return edges, first, np.array([n.box for n in nfps]) + shift, cols
 
     def depths(self, target: tuple | None, points: np.ndarray) -> np.ndarray:
