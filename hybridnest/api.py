@@ -22,7 +22,7 @@ def resolve_policy(inst: Instance, policy: str | Path) -> str | None:
     if str(policy) == "none":
         return None
     if str(policy) in ("auto", "shipped"):
-        from search.policy_proposals import shipped_checkpoint
+        from hybridnest.search.policy_proposals import shipped_checkpoint
 
         path = shipped_checkpoint(inst, only_if_better=str(policy) == "auto")
         if path is None and str(policy) == "shipped":
@@ -38,20 +38,27 @@ def solve(instance: Instance | str | Path | dict, budget: float = 60.0, seed: in
           warm_start: Solution | str | Path | None = None, config=None,
           out: str | Path | None = None,
           on_progress: Callable[[float, int], None] | None = None,
-          stop: threading.Event | None = None, policy: str | Path | None = None) -> Solution:
+          stop: threading.Event | None = None, policy: str | Path | None = None,
+          started: float | None = None, on_status: Callable[[str], None] | None = None) -> Solution:
     """Nest the instance; returns a verified `Solution`.
 
-    budget: wall-clock seconds (ignored when `moves` is given: then each worker makes exactly
-    that many moves and the result is deterministic for seed and worker count). workers:
+    budget: wall-clock seconds from `started` (a `time.monotonic()` value; default: this call)
+    until the solution is returned, the worker processes' start and the final verification
+    included; a fresh install's one-time kernel compile is not counted (it runs first, and
+    `on_status` hears that it does; default: a warning on stderr). `moves` given: the budget is
+    ignored, each worker makes exactly that many moves and the result is deterministic for seed
+    and worker count. workers:
     processes (default: all cores). out: anytime JSON (+ .svg) rewritten whenever the best
     layout improves. on_progress(best_occupancy, moves) is called about twice a second;
     setting `stop` ends the search within a move and still returns the best layout. policy:
     a checkpoint path, "auto" (the shipped checkpoint for the kit size when it is known to help,
     else none) or "none"/None (heuristic proposals only); overrides `config.policy`.
     """
-    from search.config import SearchConfig
-    from search.workers import Shared, finished_solution, run_parallel
+    from hybridnest.search.config import SearchConfig
+    from hybridnest.search.warmup import ensure_compiled
+    from hybridnest.search.workers import Shared, finished_solution, run_parallel
 
+    started = (time.monotonic() if started is None else started) + ensure_compiled(on_status)
     inst = instance if isinstance(instance, Instance) else load_instance(instance)
     if isinstance(warm_start, (str, Path)):
         warm_start = load_solution(inst, warm_start)
@@ -59,16 +66,16 @@ def solve(instance: Instance | str | Path | dict, budget: float = 60.0, seed: in
     if policy is not None:
         cfg = replace(cfg, policy=resolve_policy(inst, policy))
     workers = max(1, workers or os.cpu_count() or 1)
-    t0 = time.perf_counter()
     stats = {"budget_s": None if moves is not None else budget, "seed": seed, "workers": workers,
              "policy": cfg.policy}
+    left = None if moves is not None else budget - (time.monotonic() - started)
     with tempfile.TemporaryDirectory(prefix="hybridnest-") as folder:
         shared = Shared(Path(folder), Path(out) if out else None, share=moves is None)
-        results = run_parallel(inst, seed, workers, None if moves is not None else budget, moves, cfg,
+        results = run_parallel(inst, seed, workers, left, moves, cfg,
                                warm_start.layout if warm_start is not None else None, shared, stats,
                                on_progress, stop)
     best = max(results, key=lambda r: r.occupancy)  # first worker wins ties: deterministic
-    stats.update(wall_s=round(time.perf_counter() - t0, 3), time_to_best_s=round(best.time_to_best_s, 3),
+    stats.update(wall_s=round(time.monotonic() - started, 3), time_to_best_s=round(best.time_to_best_s, 3),
                  moves=sum(r.moves for r in results), moves_best_worker=best.moves,
                  episodes=sum(r.episodes for r in results), nfps_computed=sum(r.nfps for r in results),
                  policy_model_s=round(sum(r.model_s for r in results), 3))

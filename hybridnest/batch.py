@@ -1,9 +1,8 @@
 """`hybridnest solve-many`: solve a folder of kits through one of joblib's backends.
 
 loky (default) runs kits in parallel processes on this machine; `dask` sends them to a Dask
-cluster (`--scheduler tcp://host:8786`, or a local cluster started for the run) and `ray` to a
-Ray cluster (`--scheduler` = the Ray address, or a local one), for pipelines that outgrow a
-machine. Each kit is one task (`--workers-per-kit` search workers inside it). The run resumes:
+cluster (`--scheduler tcp://host:8786`, or a local cluster started for the run), for pipelines
+that outgrow a machine. Each kit is one task (`--workers-per-kit` search workers inside it). The run resumes:
 a kit whose solution file already verifies is skipped. A bad kit is reported in the summary and
 does not stop the others.
 """
@@ -19,7 +18,7 @@ from .errors import InputError
 from .instance import load_instance
 from .solution import check_solution_file
 
-BACKENDS = ("loky", "dask", "ray")
+BACKENDS = ("loky", "dask")
 
 
 def solve_kit(kit: str, budget: float, seed: int, workers: int, out_dir: str) -> dict:
@@ -66,19 +65,6 @@ def _backend(name: str, jobs: int, scheduler: str | None):
         finally:
             if cluster is not None:
                 cluster.close()
-    elif name == "ray":
-        try:
-            import ray
-            from ray.util.joblib import register_ray
-        except ImportError:
-            raise InputError("--backend ray needs ray (pip install 'ray[default]')") from None
-        register_ray()
-        ray.init(address=scheduler, ignore_reinit_error=True, num_cpus=None if scheduler else jobs)
-        try:
-            with parallel_config(backend="ray", n_jobs=jobs):
-                yield
-        finally:
-            ray.shutdown()
     else:
         raise InputError(f"--backend: {name!r} is not one of {', '.join(BACKENDS)}")
 

@@ -2,7 +2,9 @@
 
 from __future__ import annotations
 
+import os
 import re
+import time
 
 from .errors import InputError
 
@@ -21,3 +23,17 @@ def parse_budget(text: str) -> float:
     if value <= 0:
         raise InputError(f"--budget: must be positive, got {text!r}")
     return value
+
+
+def process_started() -> float:
+    """The `time.monotonic()` value at which this process started, so that a command's budget
+    includes the interpreter's start and the imports (Linux's /proc; elsewhere: now)."""
+    try:
+        with open("/proc/self/stat") as f:   # field 22, after the parenthesised command name
+            ticks = float(f.read().rsplit(")", 1)[1].split()[19])
+        with open("/proc/uptime") as f:
+            uptime = float(f.read().split()[0])
+    except (OSError, IndexError, ValueError):
+        return time.monotonic()
+    age = uptime - ticks / os.sysconf("SC_CLK_TCK")
+    return time.monotonic() - max(0.0, age)

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import math
 import os
 import signal
 import sys
@@ -11,10 +12,13 @@ import threading
 import time
 from pathlib import Path
 
-from .budget import parse_budget
+from .budget import parse_budget, process_started
 from .errors import InputError
 
 EXIT_INVALID, EXIT_INPUT, EXIT_SIGINT, EXIT_SIGTERM = 1, 2, 130, 143
+# After `solve` returns, shutting the worker processes down and the interpreter's exit take
+# about this long (measured by scripts/bench_budget.py): `solve --budget B` asks for B minus it.
+EXIT_RESERVE_S = 0.4
 
 
 class _Parser(argparse.ArgumentParser):
@@ -26,11 +30,16 @@ class Progress:
     """elapsed/budget, best occupancy and moves/s: a redrawn bar on a terminal, plain lines
     every few seconds otherwise."""
 
-    def __init__(self, budget: float | None, quiet: bool):
+    def __init__(self, budget: float | None, quiet: bool, started: float):
         self.budget, self.quiet = budget, quiet
-        self.t0 = time.monotonic()
+        self.t0 = started   # time.monotonic() of the budget's start
         self.tty = sys.stderr.isatty()
-        self.last_line = 0.0
+        self.last_line = -math.inf
+
+    def note(self, message: str) -> None:
+        """A line of its own, such as why nothing moves yet."""
+        if not self.quiet:
+            print(f"hybridnest: {message}", file=sys.stderr, flush=True)
 
     def __call__(self, best: float, moves: int) -> None:
         if self.quiet:
@@ -43,7 +52,10 @@ class Progress:
             head = f"[{bar}] {el:6.1f}/{self.budget:.0f}s"
         else:
             head = f"{el:6.1f}s"
-        line = f"{head}  best {best:7.3%}  {rate:7.0f} moves/s"
+        if best > 0:
+            line = f"{head}  best {best:7.3%}  {rate:7.0f} moves/s"
+        else:   # the workers are starting or building their first layouts
+            line = f"{head}  building the first layouts"
         if self.tty:
             sys.stderr.write("\r" + line)
             sys.stderr.flush()
@@ -82,7 +94,7 @@ def _read_config(path: str):
 
 def _search_config(path: str | None):
     """The SearchConfig a --config JSON file gives (defaults without one)."""
-    from search.config import SearchConfig
+    from hybridnest.search.config import SearchConfig
 
     if not path:
         return SearchConfig()
@@ -97,7 +109,7 @@ def _train_overrides(path: str | None) -> dict:
     """The policy.ppo.Args fields a train --config JSON file sets (none without one)."""
     from dataclasses import fields
 
-    from policy.ppo import Args
+    from hybridnest.policy.ppo import Args
 
     if not path:
         return {}
@@ -112,6 +124,7 @@ def _train_overrides(path: str | None) -> dict:
 
 def _cmd_solve(args) -> int:
     from .api import solve
+    from .search.warmup import ensure_compiled
     from .solution import load_solution
 
     inst = _instance(args)
@@ -135,9 +148,13 @@ def _cmd_solve(args) -> int:
 
     signal.signal(signal.SIGINT, on_signal)
     signal.signal(signal.SIGTERM, on_signal)
-    progress = Progress(None if args.moves is not None else budget, args.quiet)
-    sol = solve(inst, budget=budget, seed=args.seed, workers=args.workers, moves=args.moves,
-                warm_start=warm, config=cfg, out=out, on_progress=progress, stop=stop, policy=args.policy)
+    # the budget counts from the process's start (imports and loading included), but not the
+    # kernels' one-time compile of a fresh install, which runs first and says so
+    progress = Progress(None if args.moves is not None else budget, args.quiet, time.monotonic())
+    progress.t0 = process_started() + ensure_compiled(progress.note)
+    sol = solve(inst, budget=budget - EXIT_RESERVE_S, seed=args.seed, workers=args.workers, moves=args.moves,
+                warm_start=warm, config=cfg, out=out, on_progress=progress, stop=stop, policy=args.policy,
+                started=progress.t0)
     progress.close()
     if not args.quiet:
         pw, ph = sol.panel
@@ -256,7 +273,7 @@ def _cmd_study(args) -> int:
     kits = [load_instance(p) for p in kit_files(args.paths)]
     if args.trials < 1 or args.workers < 1:
         raise InputError("--trials and --workers must be >= 1")
-    from search.study import best_config, run_study, write_config
+    from hybridnest.search.study import best_config, run_study, write_config
 
     base = _search_config(args.config)
     if args.policy:
@@ -295,7 +312,7 @@ def _cmd_train(args) -> int:
     from .instance import load_instance
 
     try:
-        from policy.ppo import Args, train
+        from hybridnest.policy.ppo import Args, train
     except ImportError as e:
         raise InputError(f"training needs torch: {e}") from None
     out = Path(args.out)
@@ -375,14 +392,14 @@ def build_parser() -> argparse.ArgumentParser:
     bn.add_argument("--resume", action="store_true", help="skip runs already in --out")
     bn.add_argument("--tables-only", action="store_true", help="print the tables of --out, run nothing")
     bn.set_defaults(run=_cmd_bench)
-    sm = sub.add_parser("solve-many", help="solve every kit of folders (joblib: loky, dask or ray), resumable")
+    sm = sub.add_parser("solve-many", help="solve every kit of folders (joblib: loky or dask), resumable")
     sm.add_argument("paths", nargs="+", help="kit files or folders of them")
     sm.add_argument("--budget", default="60s", help="per kit")
     sm.add_argument("--out", required=True, help="folder for <kit>.solution.json / .svg")
-    sm.add_argument("--backend", default="loky", choices=["loky", "dask", "ray"])
+    sm.add_argument("--backend", default="loky", choices=["loky", "dask"])
     sm.add_argument("--jobs", type=int, default=os.cpu_count() or 1, help="kits solved at once")
     sm.add_argument("--workers-per-kit", type=int, default=1)
-    sm.add_argument("--scheduler", default=None, help="dask scheduler / ray address (default: a local cluster)")
+    sm.add_argument("--scheduler", default=None, help="dask scheduler address (default: a local cluster)")
     sm.add_argument("--seed", type=int, default=0)
     sm.set_defaults(run=_cmd_solve_many)
     st = sub.add_parser("study", help="optuna study of how the budget is spent; writes the best --config")

@@ -4,14 +4,16 @@ layouts (seed §CORL: episodes start from random constructive layouts)."""
 
 from __future__ import annotations
 
+import math
 from typing import Callable, Iterable
 
 import numpy as np
 
+from .constants import COLLISION_MARGIN
 from .errors import InputError
 from .forbidden import best_placement
 from .instance import Instance
-from .layout import Layout
+from .layout import Layout, layout_cost, rotated_box
 from .nfp_cache import NFPCache
 
 CONSTRUCT_ATTEMPTS = 50
@@ -27,13 +29,17 @@ RotationDraw = Callable[[int, float | None, np.random.Generator], float]
 
 def insert_copies(inst: Instance, cache: NFPCache, draw_rotation: RotationDraw, layout: Layout,
                   order: Iterable[int], present: np.ndarray, rng: np.random.Generator, tries: int,
-                  has_rotation: bool, aspect: float | None = None) -> float | None:
+                  has_rotation: bool, aspect: float | None = None,
+                  should_stop: Callable[[], bool] | None = None) -> float | None:
     """Put the copies of `order` back one by one at their least-box point of ∂F (against the
     copies flagged in `present`, which grows); rotations are drawn from the copies' current ones
     when `has_rotation`; `aspect` as for `best_placement`. Returns the final cost of the last
-    placement (the panel cost without `aspect`), None on failure."""
+    placement (the panel cost without `aspect`), None on failure or when `should_stop()` said so
+    before a copy."""
     cost = None
     for c in order:
+        if should_stop is not None and should_stop():
+            return None
         c = int(c)
         for _ in range(tries):
             rot = draw_rotation(inst.copies[c], float(layout.rotation[c]) if has_rotation else None, rng)
@@ -48,16 +54,45 @@ def insert_copies(inst: Instance, cache: NFPCache, draw_rotation: RotationDraw, 
 
 
 def construct(inst: Instance, cache: NFPCache, draw_rotation: RotationDraw,
-              rng: np.random.Generator, aspect: float | None = None) -> Layout:
+              rng: np.random.Generator, aspect: float | None = None,
+              should_stop: Callable[[], bool] | None = None) -> Layout | None:
     """Random order and rotations; each copy goes to the least-cost point of ∂F. The plain
     least-area greedy grows strips once a kit has many copies (a copy added at the short end
     enlarges the box least), which no later move undoes; `aspect` aims the greedy at a box of
-    that shape instead. Raises NoLayout when CONSTRUCT_ATTEMPTS orders all fail (only a tight
-    panel bound can do that)."""
+    that shape instead. None when `should_stop()` says so between two copies. Raises NoLayout
+    when CONSTRUCT_ATTEMPTS orders all fail (only a tight panel bound can do that)."""
     n = len(inst.copies)
     layout = Layout(np.zeros(n), np.zeros((n, 2)))
     for _ in range(CONSTRUCT_ATTEMPTS):
         if insert_copies(inst, cache, draw_rotation, layout, rng.permutation(n), np.zeros(n, bool),
-                         rng, 8, False, aspect) is not None:
+                         rng, 8, False, aspect, should_stop) is not None:
             return layout
+        if should_stop is not None and should_stop():
+            return None
     raise NoLayout(f"no layout of the kit within the panel bounds found in {CONSTRUCT_ATTEMPTS} attempts")
+
+
+def shelf_layout(inst: Instance) -> Layout | None:
+    """A valid layout without a single no-fit polygon: each copy at its item's first allowed
+    rotation, their boxes in rows (tallest first), `spacing` plus the collision margin apart, the
+    rows about as wide as the layout is tall (else as wide as the panel allows); None where that
+    does not fit the panel. What a search hands out when its budget ends before its first
+    constructive layout (seconds-long budgets on dense outlines)."""
+    rotation = np.array([float(inst.allowed_rotations(k)[0]) for k in inst.copies])
+    boxes = np.array([rotated_box(inst, k, r) for k, r in zip(inst.copies, rotation)])
+    size = boxes[:, 2:] - boxes[:, :2]
+    gap = inst.spacing + COLLISION_MARGIN * inst.length_scale
+    room_w = inst.panel.room(inst.margin)[0]
+    square = max(size[:, 0].max(), math.sqrt(float((size + gap).prod(axis=1).sum())))
+    for row_width in (min(square, room_w), min(float((size[:, 0] + gap).sum()), room_w)):
+        translation = np.zeros((len(boxes), 2))
+        x = y = row_height = 0.0
+        for c in np.argsort(-size[:, 1], kind="stable"):
+            if x > 0 and x + size[c, 0] > row_width:
+                x, y, row_height = 0.0, y + row_height + gap, 0.0
+            translation[c] = (x - boxes[c, 0], y - boxes[c, 1])
+            x, row_height = x + size[c, 0] + gap, max(row_height, size[c, 1])
+        layout = Layout(rotation, translation)
+        if math.isfinite(layout_cost(inst, layout)):
+            return layout
+    return None

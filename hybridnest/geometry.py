@@ -10,7 +10,7 @@ import math
 
 import numba
 import numpy as np
-from manifold3d import CrossSection, FillRule, JoinType
+from manifold3d import CrossSection, JoinType
 
 Ring = np.ndarray
 
@@ -106,9 +106,10 @@ def resample_ring(ring: Ring, n: int) -> np.ndarray:
 
 
 def region(rings: list[Ring], scale: float) -> CrossSection:
-    """The positive-winding region of `rings`, as a Clipper2 region (manifold3d's CrossSection,
-    which rounds to 1e-8: coordinates go in multiplied by `scale`, see CLIPPER_RANGE)."""
-    return CrossSection([r * scale for r in rings], FillRule.Positive)
+    """The positive-winding region of `rings` (manifold3d's CrossSection, whose constructor reads
+    contours with the positive fill rule): coordinates go in multiplied by `scale`, see
+    CLIPPER_RANGE."""
+    return CrossSection([r * scale for r in rings])
 
 
 def region_rings(section: CrossSection, scale: float) -> list[Ring]:

@@ -32,13 +32,33 @@ def _point_segment_d2(px, py, ax, ay, bx, by):
 
 @numba.njit(cache=True)
 def _rings_min_d2(a, b, stop_below):
-    """Squared distance between two rings' boundaries; -1 when they properly cross."""
-    best = math.inf
+    """Squared distance between two rings' boundaries, exact wherever it is below `stop_below`
+    (else some value at least that); -1 when they properly cross. A sweep: b's edges sorted by
+    their left ends, and each edge of a compared only with those whose x and y ranges come within
+    sqrt(stop_below) of its own, since any other pair is farther apart than that and cannot cross
+    (dense outlines: a few edges each instead of all of them)."""
     n, m = a.shape[0], b.shape[0]
+    reach = math.sqrt(max(stop_below, 0.0))
+    left = np.empty(m)
+    longest = 0.0
+    for j in range(m):
+        x0, x1 = b[j, 0], b[(j + 1) % m, 0]
+        left[j] = min(x0, x1)
+        longest = max(longest, abs(x1 - x0))
+    order = np.argsort(left)
+    left = left[order]
+    best = math.inf
     for i in range(n):
         ax, ay, bx, by = a[i, 0], a[i, 1], a[(i + 1) % n, 0], a[(i + 1) % n, 1]
-        for j in range(m):
+        x_lo, x_hi = min(ax, bx) - reach, max(ax, bx) + reach
+        y_lo, y_hi = min(ay, by) - reach, max(ay, by) + reach
+        k = np.searchsorted(left, x_lo - longest)   # edges starting further left end before x_lo
+        while k < m and left[k] <= x_hi:
+            j = order[k]
+            k += 1
             cx, cy, dx, dy = b[j, 0], b[j, 1], b[(j + 1) % m, 0], b[(j + 1) % m, 1]
+            if max(cx, dx) < x_lo or min(cy, dy) > y_hi or max(cy, dy) < y_lo:
+                continue
             if _segments_cross(ax, ay, bx, by, cx, cy, dx, dy):
                 return -1.0
             d = min(_point_segment_d2(ax, ay, cx, cy, dx, dy), _point_segment_d2(bx, by, cx, cy, dx, dy),
@@ -84,9 +104,53 @@ def _in_material(px, py, pts, starts, dx, dy, strict):
 
 @numba.njit(cache=True)
 def _any_in_packed_material(points, pts, starts):
-    """Does any of `points` lie strictly inside the material of the packed rings?"""
+    """Does any of `points` lie strictly inside the material of the packed rings (outline first,
+    then holes)? The answer of `_in_material(..., strict=True)` for each point, but each point
+    meets only the edges whose y-range holds it (binary search among the edges sorted by their
+    lower end) and none at all outside the outline's box: on dense outlines a few edges instead
+    of thousands. Edges keep `_in_ring`'s direction (previous vertex to vertex), so every test
+    computes the same numbers."""
+    total, rings = pts.shape[0], starts.shape[0] - 1
+    lower = np.empty(total)
+    prev = np.empty(total, np.int64)
+    ring_of = np.empty(total, np.int64)
+    tallest = 0.0
+    for r in range(rings):
+        for i in range(starts[r], starts[r + 1]):
+            j = i - 1 if i > starts[r] else starts[r + 1] - 1
+            prev[i], ring_of[i] = j, r
+            lower[i] = min(pts[i, 1], pts[j, 1])
+            tallest = max(tallest, abs(pts[i, 1] - pts[j, 1]))
+    order = np.argsort(lower)
+    lower = lower[order]
+    outline = pts[starts[0]:starts[1]]
+    x_lo, x_hi = outline[:, 0].min(), outline[:, 0].max()
+    y_lo, y_hi = outline[:, 1].min(), outline[:, 1].max()
+    odd = np.zeros(rings, np.bool_)
+    on_boundary = np.zeros(rings, np.bool_)
     for p in range(points.shape[0]):
-        if _in_material(points[p, 0], points[p, 1], pts, starts, 0.0, 0.0, True):
+        px, py = points[p, 0], points[p, 1]
+        if px < x_lo or px > x_hi or py < y_lo or py > y_hi:
+            continue
+        odd[:] = False
+        on_boundary[:] = False
+        k = np.searchsorted(lower, py - tallest)
+        while k < total and lower[k] <= py:
+            i = order[k]
+            k += 1
+            j, r = prev[i], ring_of[i]
+            ax, ay, bx, by = pts[j, 0], pts[j, 1], pts[i, 0], pts[i, 1]
+            if max(ay, by) < py or on_boundary[r]:
+                continue
+            if _point_segment_d2(px, py, ax, ay, bx, by) == 0.0:
+                on_boundary[r] = True
+            elif (ay > py) != (by > py) and ax + (py - ay) * (bx - ax) / (by - ay) > px:
+                odd[r] = not odd[r]
+        inside = odd[0] and not on_boundary[0]
+        for r in range(1, rings):
+            if odd[r] and not on_boundary[r]:
+                inside = False
+        if inside:
             return True
     return False
 

@@ -34,9 +34,9 @@ from hybridnest.forbidden import best_placement  # noqa: E402
 from hybridnest.geometry import oriented, signed_area  # noqa: E402
 from hybridnest.nfp import Shape, no_fit_polygon  # noqa: E402
 from hybridnest.nfp_cache import NFPCache  # noqa: E402
-from search.config import SearchConfig  # noqa: E402
+from hybridnest.search.config import SearchConfig  # noqa: E402
 from hybridnest.construct import construct  # noqa: E402
-from search.proposals import RotationProposal  # noqa: E402
+from hybridnest.search.proposals import RotationProposal  # noqa: E402
 
 
 def land_shapes(count: int) -> list[np.ndarray]:

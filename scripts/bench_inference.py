@@ -5,7 +5,7 @@
 (b) in a real policy-guided `solve` of an 8-item kit, the share of the solve's worker time spent
     in the model vs the rest (geometry, bookkeeping);
 (c) the same solve with WORKERS workers, each running its own forward passes vs one inference
-    process batching them all (search/inference_server.py), side by side: moves/s of each.
+    process batching them all (hybridnest/search/inference_server.py), side by side: moves/s of each.
 
     python scripts/bench_inference.py [--checkpoint CKPT] [--batches 1,4,16,64,256] [--solve-s 20]
                                       [--workers 2]
@@ -32,7 +32,7 @@ from hybridnest import load_instance, solve  # noqa: E402
 from hybridnest.construct import construct  # noqa: E402
 from hybridnest.env import LayoutView  # noqa: E402
 from hybridnest.nfp_cache import NFPCache  # noqa: E402
-from policy.actor_critic import ActorCritic, boundary_batch, load_policy, observation_batch, save_policy  # noqa: E402
+from hybridnest.policy.actor_critic import ActorCritic, boundary_batch, load_policy, observation_batch, save_policy  # noqa: E402
 
 
 def layouts_and_tokens(n: int):

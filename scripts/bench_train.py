@@ -27,8 +27,8 @@ sys.path.insert(0, str(ROOT))
 
 from hybridnest import load_instance  # noqa: E402
 from hybridnest.env import KitSource, VecEnv  # noqa: E402
-from policy.actor_critic import ActorCritic  # noqa: E402
-from policy.ppo import Args, _bf16, _Evaluate, advantages, flatten, ppo_update, rollout  # noqa: E402
+from hybridnest.policy.actor_critic import ActorCritic  # noqa: E402
+from hybridnest.policy.ppo import Args, _bf16, _Evaluate, advantages, flatten, ppo_update, rollout  # noqa: E402
 
 
 def main() -> None:

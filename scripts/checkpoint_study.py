@@ -23,8 +23,8 @@ sys.path.insert(0, str(ROOT))
 
 from hybridnest.dataset import PolygonDataset  # noqa: E402
 from hybridnest.instance import load_instance  # noqa: E402
-from policy.actor_critic import ActorCritic  # noqa: E402
-from policy.evaluate import evaluate, evaluate_file  # noqa: E402
+from hybridnest.policy.actor_critic import ActorCritic  # noqa: E402
+from hybridnest.policy.evaluate import evaluate, evaluate_file  # noqa: E402
 
 
 def main() -> None:

@@ -1,5 +1,5 @@
 """Ship a trained checkpoint: policy weights only (no optimizer state, so it stays small) as
-policy/checkpoints/<tier>.pt, with its record <tier>.json (training command, steps, wall time,
+hybridnest/policy/checkpoints/<tier>.pt, with its record <tier>.json (training command, steps, wall time,
 hardware, and `auto`: whether `--policy auto` may use it, which only a measured win of
 policy-guided over heuristic-only search at equal wall-clock may set).
 
@@ -18,7 +18,7 @@ from pathlib import Path
 ROOT = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(ROOT))
 
-from policy.actor_critic import load_policy, save_policy  # noqa: E402
+from hybridnest.policy.actor_critic import load_policy, save_policy  # noqa: E402
 
 
 def main() -> None:
@@ -30,7 +30,7 @@ def main() -> None:
     ap.add_argument("--note", default="")
     args = ap.parse_args()
     model, ckpt = load_policy(args.checkpoint)
-    out = ROOT / "policy" / "checkpoints"
+    out = ROOT / "hybridnest" / "policy" / "checkpoints"
     out.mkdir(parents=True, exist_ok=True)
     steps = ckpt.get("update", 0) * ckpt["args"]["num_envs"] * ckpt["args"]["episode_steps"] if "args" in ckpt else None
     save_policy(model, out / f"{args.tier}.pt", {"update": ckpt.get("update"), "env_steps": steps})

@@ -5,6 +5,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from hypothesis import settings
 
 # every accepted layout is verified during tests (subprocesses inherit this)
 os.environ["HYBRIDNEST_CHECKS"] = "1"
@@ -33,3 +34,10 @@ def small_kit(tmp_path) -> Path:
     p = tmp_path / "small.json"
     p.write_text(json.dumps(d))
     return p
+
+
+# Property tests draw new examples on every run where a developer runs them; in CI they draw
+# the same ones each run (derandomize), so a red CI is a change's doing, never the dice's.
+settings.register_profile("ci", derandomize=True, database=None, print_blob=True)
+if os.environ.get("CI") == "true":
+    settings.load_profile("ci")

@@ -12,8 +12,8 @@ from hybridnest import load_instance
 from hybridnest.env import NFP_TOKENS, PATCH, KitSource, NestingEnv, VecEnv
 from hybridnest.instance import Instance, Item
 from hybridnest.verify import layout_problems
-from policy.actor_critic import ActorCritic, boundary_batch, load_policy, observation_batch, save_policy
-from policy.ppo import Args, train
+from hybridnest.policy.actor_critic import ActorCritic, boundary_batch, load_policy, observation_batch, save_policy
+from hybridnest.policy.ppo import Args, train
 
 torch.set_num_threads(1)
 
@@ -134,7 +134,7 @@ def test_a_fresh_model_tells_the_polygons_apart(model):
 
 
 def test_configs_saved_before_the_residual_load_without_it():
-    from policy.pot import ModelConfig
+    from hybridnest.policy.pot import ModelConfig
 
     old = ModelConfig().to_dict()
     del old["residual"]
@@ -175,7 +175,7 @@ def test_smoke_training_resumes_exactly(tmp_path):
 
 
 def test_evaluation_scores_the_best_occupancy_reached(model):
-    from policy.evaluate import evaluate
+    from hybridnest.policy.evaluate import evaluate
 
     kits = [load_instance(EXAMPLES / "pcb4.json"), star_kit(3, 2)]
     out = evaluate(model, kits, episodes=2, steps=4, env_workers=1)
@@ -185,7 +185,7 @@ def test_evaluation_scores_the_best_occupancy_reached(model):
 
 
 def test_imitation_learns_the_heuristic_choices():
-    from policy.imitation import heuristic_samples, imitate, imitation_batch, rotation_bin
+    from hybridnest.policy.imitation import heuristic_samples, imitate, imitation_batch, rotation_bin
 
     assert rotation_bin(10.0, 10.0) == 360 and rotation_bin(350.0, 10.0) == 400
     kits = KitSource([load_instance(EXAMPLES / "pcb4.json")])
@@ -197,10 +197,9 @@ def test_imitation_learns_the_heuristic_choices():
     def key(s):
         return s["item"], s["rotation"], s["place"], hash(s["obs"].contours.tobytes())
 
-    moves = [key(s) for s in heuristic_samples(kits, 60, seed=0, episode_moves=12)]
     improving = [key(s) for s in heuristic_samples(kits, 4, seed=0, episode_moves=12, improving_only=True)]
-    assert set(improving) <= set(moves)
-    positions = [moves.index(k) for k in improving]
+    moves = [key(s) for s in heuristic_samples(kits, 200, seed=0, episode_moves=12)]
+    positions = [moves.index(k) for k in improving]   # ValueError: a move the run never made
     assert positions == sorted(positions) and positions[-1] > 3
     torch.manual_seed(0)
     model = ActorCritic()
@@ -220,7 +219,7 @@ def test_data_parallel_training_with_torchrun_on_cpu(tmp_path):
         "import sys\nfrom pathlib import Path\n"
         f"sys.path.insert(0, {str(EXAMPLES.parent)!r})\n"
         "from hybridnest import load_instance\nfrom hybridnest.env import KitSource\n"
-        "from policy.ppo import Args, train\n"
+        "from hybridnest.policy.ppo import Args, train\n"
         "args = Args(total_steps=24, num_envs=2, env_workers=1, episode_steps=6, warmup_steps=2,\n"
         "            minibatch_size=4, update_epochs=2, adv_filter=0.0, imitation_samples=6, imitation_coef=0.5)\n"
         f"train(args, KitSource([load_instance({str(EXAMPLES / 'pcb4.json')!r})]), Path({str(tmp_path / 'ck.pt')!r}),"

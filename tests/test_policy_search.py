@@ -11,9 +11,9 @@ from hybridnest import load_instance, solve
 from hybridnest.api import resolve_policy
 from hybridnest.construct import construct
 from hybridnest.nfp_cache import NFPCache
-from policy.actor_critic import ActorCritic, save_policy
-from search.config import SearchConfig
-from search.policy_proposals import PolicyProposer, shipped_checkpoint
+from hybridnest.policy.actor_critic import ActorCritic, save_policy
+from hybridnest.search.config import SearchConfig
+from hybridnest.search.policy_proposals import PolicyProposer, shipped_checkpoint
 
 
 @pytest.fixture(scope="module")
@@ -89,7 +89,7 @@ def test_auto_uses_a_shipped_checkpoint_only_when_it_helps():
 
 
 def test_shipped_checkpoints_load_and_act():
-    from search.policy_proposals import CHECKPOINT_DIR
+    from hybridnest.search.policy_proposals import CHECKPOINT_DIR
 
     shipped = sorted(CHECKPOINT_DIR.glob("p[48].pt"))
     if not shipped:

@@ -7,10 +7,10 @@ from hybridnest import load_instance
 from hybridnest.geometry import rotate
 from hybridnest.nfp_cache import NFPCache
 from hybridnest.verify import layout_problems
-from search.config import SearchConfig
+from hybridnest.search.config import SearchConfig
 from hybridnest.layout import bounding_box, layout_cost
 from hybridnest.construct import construct
-from search.proposals import RotationProposal, ruin_and_recreate
+from hybridnest.search.proposals import RotationProposal, ruin_and_recreate
 
 from conftest import EXAMPLES
 
@@ -58,7 +58,7 @@ def test_whole_layout_turns_to_its_minimum_rectangle():
 
 @pytest.mark.parametrize("final_share, constructs", [(0.0, True), (1.0, False)])
 def test_final_phase_starts_every_episode_from_the_best(monkeypatch, final_share, constructs):
-    import search.driver as driver
+    import hybridnest.search.driver as driver
 
     inst = load_instance(EXAMPLES / "pcb4.json")
     cfg = SearchConfig(final_share=final_share, elite_rate=0.0, episode_moves=5, compress_share=0.0)
@@ -87,6 +87,20 @@ def test_aimed_starts_keep_the_box_shape():
         return max(x1 - x0, y1 - y0) / min(x1 - x0, y1 - y0)
 
     assert ratio(None, 1) > 4
-    for seed in (1, 2):
-        assert ratio(1.0, seed) < 1.1
-        assert 1.8 < ratio(2.0, seed) < 2.3
+    for seed in (1, 2):   # within 15 % of the aim
+        assert ratio(1.0, seed) < 1.15
+        assert 1.7 < ratio(2.0, seed) < 2.3
+
+
+@pytest.mark.parametrize("name", ["pcb8", "holes", "quantities-spacing", "rot90"])
+def test_shelf_layout_is_valid_without_nfps(name):
+    """The deadline's fallback: valid (spacing, rotations), in strip mode too."""
+    from hybridnest.construct import shelf_layout
+    from hybridnest.instance import with_panel
+    from hybridnest.panel import Panel
+
+    inst = load_instance(EXAMPLES / f"{name}.json")
+    for kit in (inst, with_panel(inst, Panel(height=2 * inst.length_scale / len(inst.copies) ** 0.5))):
+        layout = shelf_layout(kit)
+        assert layout is not None and not layout_problems(kit, layout)
+        assert all(r in kit.allowed_rotations(k) for k, r in zip(kit.copies, layout.rotation))

@@ -11,9 +11,9 @@ from hybridnest.construct import construct
 from hybridnest.layout import Layout, bounding_box, copy_boxes, layout_cost
 from hybridnest.nfp_cache import NFPCache
 from hybridnest.verify import layout_problems
-from search.config import SearchConfig
-from search.proposals import RotationProposal
-from search.separator import Overlaps, _swap_large, compress, separate, shrinkable_axes
+from hybridnest.search.config import SearchConfig
+from hybridnest.search.proposals import RotationProposal
+from hybridnest.search.separator import Overlaps, _swap_large, compress, separate, shrinkable_axes
 
 from conftest import EXAMPLES, star
 

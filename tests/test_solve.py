@@ -82,12 +82,38 @@ def test_spacing_is_kept():
     assert min(gaps) >= inst.spacing - 1e-9
 
 
-def test_the_budget_includes_starting_the_workers(small_kit, tmp_path):
-    """`--budget 4s` counts from solve()'s start: starting the worker processes is inside it
-    (it takes a second or more, so a budget that started in each worker would overrun)."""
-    p = run_cli("solve", small_kit, "--budget", "4s", "--workers", "2", "--out", tmp_path / "s.json", "--quiet")
-    assert p.returncode == 0, p.stderr
-    assert json.loads((tmp_path / "s.json").read_text())["stats"]["wall_s"] <= 4 + 1.0   # slack: shared machines
+def test_the_budget_counts_from_started(small_kit):
+    """The budget runs from `started` (the CLI passes its process's start): a budget already
+    spent still returns a valid constructive layout, with no search move. How close the wall
+    clock stays to the budget is measured by scripts/bench_budget.py, not here."""
+    from hybridnest.search.warmup import ensure_compiled
+
+    inst = load_instance(small_kit)
+    ensure_compiled(lambda message: None)   # a cold compile would not count: budget left again
+    sol = solve(inst, budget=5.0, workers=2, started=time.monotonic() - 5.0)
+    assert sol.problems() == [] and sol.stats["moves"] == 0
+
+
+def test_warmup_leaves_no_kernel_to_compile():
+    """After the warm-up every kernel has a fresh cache, and solving every example, strip mode
+    included, compiles nothing more (a fresh process, so numba's counters start at zero)."""
+    code = (
+        "import glob\n"
+        "from hybridnest import load_instance, solve\n"
+        "from hybridnest.instance import with_panel\n"
+        "from hybridnest.panel import Panel\n"
+        "from hybridnest.search import warmup\n"
+        "warmup.ensure_compiled(lambda m: None)\n"
+        "assert not warmup.needs_compiling()\n"
+        "misses = lambda: sum(sum(f.stats.cache_misses.values()) for f in warmup.kernels())\n"
+        "before = misses()\n"
+        f"kits = [load_instance(p) for p in sorted(glob.glob({str(EXAMPLES / '*.json')!r}))]\n"
+        "kits.append(with_panel(kits[0], Panel(height=200.0)))\n"
+        "for inst in kits:\n"
+        "    solve(inst, moves=150, workers=1)\n"
+        "assert misses() == before, [f.__name__ for f in warmup.kernels() if f.stats.cache_misses]\n")
+    p = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=600)
+    assert p.returncode == 0, p.stderr[-2000:]
 
 
 @pytest.mark.parametrize("sig, code", [(signal.SIGINT, 130), (signal.SIGTERM, 143)])

@@ -1,10 +1,11 @@
 """`hybridnest study`: a seconds-long SQLite study, and a study shared by two processes through a
-real local PostgreSQL server (skipped, with the reason, where none can be started)."""
+real PostgreSQL server the test starts itself (skipped, with the reason, where a developer has
+none; never in CI)."""
 
+import glob
 import json
 import os
 import shutil
-import socket
 import subprocess
 import sys
 import tempfile
@@ -12,7 +13,7 @@ import tempfile
 import pytest
 
 from conftest import EXAMPLES
-from search.config import SearchConfig
+from hybridnest.search.config import SearchConfig
 
 
 def study(*args, cwd):
@@ -35,48 +36,63 @@ def test_sqlite_study_writes_a_usable_config(tmp_path):
     assert s.returncode == 0, s.stderr
 
 
-def _free_port() -> int:
-    with socket.socket() as s:
-        s.bind(("127.0.0.1", 0))
-        return s.getsockname()[1]
+def _server_binaries() -> tuple[str, str] | None:
+    """initdb and pg_ctl: on the PATH, or where Debian's postgresql package puts them."""
+    found = [shutil.which(name) for name in ("initdb", "pg_ctl")]
+    if all(found):
+        return found[0], found[1]
+    for bindir in sorted(glob.glob("/usr/lib/postgresql/*/bin"), reverse=True):
+        if all(os.access(os.path.join(bindir, n), os.X_OK) for n in ("initdb", "pg_ctl")):
+            return os.path.join(bindir, "initdb"), os.path.join(bindir, "pg_ctl")
+    return None
+
+
+def _unavailable(reason: str):
+    """Skipped where a developer has no server; CI installs one (.ci/run), so there it fails."""
+    if os.environ.get("CI") == "true":
+        pytest.fail(f"CI must run the PostgreSQL study test: {reason}")
+    pytest.skip(reason)
 
 
 @pytest.fixture
 def postgres():
-    initdb, pg_ctl = shutil.which("initdb"), shutil.which("pg_ctl")
-    if not initdb or not pg_ctl:
-        pytest.skip("no PostgreSQL server binaries (initdb, pg_ctl) on this machine")
+    """A real PostgreSQL server of its own: initdb in a temporary directory, a unix socket in it
+    (no TCP), stopped and removed at the end. Yields the optuna storage URL of a fresh database."""
+    binaries = _server_binaries()
+    if binaries is None:
+        _unavailable("no PostgreSQL server binaries (initdb, pg_ctl; Debian's postgresql package)")
+    initdb, pg_ctl = binaries
     pytest.importorskip("psycopg2", reason="psycopg2 is not installed")
     prefix = []
     if os.geteuid() == 0:   # PostgreSQL refuses to run as root
         if subprocess.run(["id", "postgres"], capture_output=True).returncode != 0:
-            pytest.skip("running as root and there is no 'postgres' user to run the server")
+            _unavailable("running as root and there is no 'postgres' user to run the server")
         prefix = ["su", "postgres", "-s", "/bin/sh", "-c"]
-    root = tempfile.mkdtemp(prefix="hybridnest-pg-")   # outside pytest's root-only tmp tree
+    root = tempfile.mkdtemp(prefix="hn-pg-")   # short: a socket path has at most 107 bytes
     data = os.path.join(root, "data")
     os.mkdir(data)
     if prefix:
         shutil.chown(root, "postgres")
         shutil.chown(data, "postgres")
-    port = _free_port()
+    port = "5433"   # names the socket file (.s.PGSQL.5433) in our own directory; no TCP is opened
 
     def run(cmd: str):
         return subprocess.run(prefix + [cmd] if prefix else ["/bin/sh", "-c", cmd], capture_output=True, text=True)
 
     r = run(f"{initdb} -D {data} -A trust -U postgres")
     if r.returncode != 0:
-        pytest.skip(f"initdb failed: {r.stderr.strip()[:200]}")
-    r = run(f"{pg_ctl} -D {data} -w -l {data}/log -o '-p {port} -k {data} -c listen_addresses=127.0.0.1' start")
+        _unavailable(f"initdb failed: {r.stderr.strip()[:200]}")
+    r = run(f"{pg_ctl} -D {data} -w -l {data}/log -o \"-p {port} -k {root} -c listen_addresses=''\" start")
     if r.returncode != 0:
-        pytest.skip(f"the PostgreSQL server did not start: {r.stderr.strip()[:200]}")
+        _unavailable(f"the PostgreSQL server did not start: {r.stderr.strip()[:200]}")
     try:
         import psycopg2
 
-        conn = psycopg2.connect(host="127.0.0.1", port=port, user="postgres", dbname="postgres")
+        conn = psycopg2.connect(host=root, port=port, user="postgres", dbname="postgres")
         conn.autocommit = True
         conn.cursor().execute("CREATE DATABASE studies")
         conn.close()
-        yield f"postgresql+psycopg2://postgres@127.0.0.1:{port}/studies"
+        yield f"postgresql+psycopg2://postgres@/studies?host={root}&port={port}"
     finally:
         run(f"{pg_ctl} -D {data} -m fast stop")
         shutil.rmtree(root, ignore_errors=True)

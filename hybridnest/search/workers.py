@@ -28,7 +28,8 @@ from .config import SearchConfig
 from .driver import Hooks, WorkerResult, run_worker
 
 STOP_POLL_S = 0.2
-FINISH_RESERVE_S = 0.5   # of the budget, kept for the parent: collect, turn the layout, verify, write
+FINISH_RESERVE_S = 0.3   # of the budget, kept for the parent: collect the results, write, exit
+MOVE_WEIGHT = 0.2        # a worker expects its next move to take the running mean of its moves' times
 
 
 @dataclass
@@ -51,8 +52,10 @@ def finished_solution(inst: Instance, layout: Layout, stats: dict) -> Solution:
 
 
 def offer_anytime(shared: Shared, inst: Instance, res: WorkerResult, stats: dict) -> bool:
-    """Write `res` to the anytime file if it beats what is there; verified, atomic, locked."""
+    """Write `res` to the anytime file if it beats what is there; verified, atomic, locked.
+    Without an anytime file it only does the work (`worker_main` times it once)."""
     if shared.out_json is None:
+        finished_solution(inst, res.layout, stats).problems()
         return False
     with open(shared.folder / "anytime.lock", "a+") as lock:
         fcntl.flock(lock, fcntl.LOCK_EX)
@@ -78,18 +81,26 @@ def worker_main(inst: Instance, seed: int, worker: int, ends_at: float | None, m
                 cfg: SearchConfig, warm: Layout | None, shared: Shared, stats: dict, inference=None,
                 stop: threading.Event | None = None) -> WorkerResult:
     """One worker, searching until the wall-clock time `ends_at` (time.time(); None: `moves`
-    decides), so the time it took to start counts against the budget. In a child process (no
-    `stop` given) SIGINT ends it gracefully; in the calling process the caller owns the signals
-    and sets `stop`."""
+    decides), so the time it took to start counts against the budget. It stops early by what
+    a move takes (a running mean) and by what handing out its best layout takes (turned, verified and
+    written: measured on its first anytime offer), so that the parent's last steps fit the
+    budget too. In a child process (no `stop` given) SIGINT ends it gracefully; in the calling
+    process the caller owns the signals and sets `stop`."""
     budget_s = None if ends_at is None else max(0.0, ends_at - time.time())
     if stop is None:
         stop = threading.Event()
         signal.signal(signal.SIGINT, lambda *_: stop.set())
     last_poll = [0.0]
     written = [0.0]
+    last_move, move_s, finish_s = [None], [0.0], [0.0]
 
-    def should_stop() -> bool:
+    def should_stop() -> bool:   # polled once a move
         now = time.monotonic()
+        if last_move[0] is not None:
+            move_s[0] += MOVE_WEIGHT * (now - last_move[0] - move_s[0])
+        last_move[0] = now
+        if ends_at is not None and time.time() + move_s[0] + finish_s[0] >= ends_at:
+            return True
         if now - last_poll[0] > STOP_POLL_S:
             last_poll[0] = now
             if shared.stop_file.exists():
@@ -100,8 +111,10 @@ def worker_main(inst: Instance, seed: int, worker: int, ends_at: float | None, m
         write_atomic(shared.folder / f"status_{worker}.pkl",
                            pickle.dumps({"occupancy": res.occupancy, "moves": res.moves,
                                          "wall_s": res.wall_s, "elites": res.elites if shared.share else []}))
-        if res.occupancy > written[0]:
+        if res.occupancy > written[0] and (shared.out_json is not None or not finish_s[0]):
+            started = time.monotonic()
             offer_anytime(shared, inst, res, {**stats, "moves": res.moves, "wall_s": res.wall_s})
+            finish_s[0] = max(finish_s[0], time.monotonic() - started)
             written[0] = res.occupancy
         if not shared.share:
             return []

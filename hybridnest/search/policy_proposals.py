@@ -30,7 +30,7 @@ CHECKPOINT_DIR = Path(__file__).resolve().parent.parent / "policy" / "checkpoint
 def shipped_checkpoint(inst: Instance, only_if_better: bool = True) -> Path | None:
     """The shipped checkpoint for the kit's size (p4 up to 4 copies, else p8), if it exists;
     with `only_if_better` (`--policy auto`) only where its record says it beat heuristic-only
-    search (policy/checkpoints/README)."""
+    search (hybridnest/policy/checkpoints/README)."""
     import json
 
     tier = "p4" if len(inst.copies) <= 4 else "p8"
@@ -45,7 +45,7 @@ class PolicyProposer:
     def __init__(self, inst: Instance, checkpoint: str | Path, cfg: SearchConfig, seed: int, server=None):
         import torch
 
-        from policy.actor_critic import load_policy
+        from hybridnest.policy.actor_critic import load_policy
 
         torch.set_num_threads(1)   # one core per search worker
         self.torch = torch
@@ -65,7 +65,7 @@ class PolicyProposer:
 
     def stage1_logits(self, layouts: list[Layout], progress: list[float], best: list[float]):
         """h and stage-1 logits for a batch of layouts (one forward pass)."""
-        from policy.actor_critic import Stage1, observation_batch
+        from hybridnest.policy.actor_critic import Stage1, observation_batch
 
         obs = [self.view.observe(lay, p, b) for lay, p, b in zip(layouts, progress, best)]
         ob = observation_batch(obs)
@@ -83,7 +83,7 @@ class PolicyProposer:
     def propose(self, cache: NFPCache, layouts: list[Layout], progress: list[float], best: list[float],
                 rng: np.random.Generator) -> list[tuple[int, float, Placement | None]]:
         """(copy, rotation, placement or None) for every layout."""
-        from policy.actor_critic import boundary_batch
+        from hybridnest.policy.actor_critic import boundary_batch
 
         h, mask, s1 = self.stage1_logits(layouts, progress, best)
         item = self._sample(s1.item_logits)

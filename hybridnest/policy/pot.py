@@ -41,7 +41,7 @@ class ModelConfig:
     scalars: int = 2                # normalized step, best occupancy so far
     residual: bool = True           # h_i = CLS_i + MLP([CLS_i, step, best]); without it the 5-layer
                                     # MLP shrank the polygons' differences ~100x and the item head
-                                    # was uniform (policy/checkpoints/README.md)
+                                    # was uniform (hybridnest/policy/checkpoints/README.md)
 
     def to_dict(self) -> dict:
         d = asdict(self)

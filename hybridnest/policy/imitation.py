@@ -2,7 +2,7 @@
 
 The seed trains from scratch for 10^10 steps on 8 GPUs; on 2 CPU cores the max-reward is too
 sparse for a random policy to find (almost every random move worsens a greedy constructive
-layout). So a fresh run first clones the search's own proposal (search/proposals.py): the copy
+layout). So a fresh run first clones the search's own proposal (hybridnest/search/proposals.py): the copy
 it picks (biased to the bounding box's edge), the rotation it draws (keep, nudge, the item's axes
 or fresh), and, on the resampled ∂F, the point nearest to the exact least-cost placement. The
 samples come from heuristic trajectories (moves kept when not worse), so states look like those
@@ -21,8 +21,8 @@ from hybridnest.env import PATCH, ROTATION_BINS, KitSource, LayoutView
 from hybridnest.forbidden import best_placement
 from hybridnest.layout import layout_cost
 from hybridnest.nfp_cache import NFPCache
-from search.config import SearchConfig
-from search.proposals import RotationProposal, pick_copy
+from hybridnest.search.config import SearchConfig
+from hybridnest.search.proposals import RotationProposal, pick_copy
 
 from .actor_critic import ActorCritic, boundary_batch, observation_batch
 

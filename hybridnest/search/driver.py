@@ -2,7 +2,7 @@
 
 Each episode starts from the elite buffer (the seed: 30 % of starts) or from a random
 constructive layout, then applies relocate and ruin-and-recreate moves, accepting those that do
-not raise the panel cost, and compressions (search/separator.py: shrink the box, resolve the
+not raise the panel cost, and compressions (hybridnest/search/separator.py: shrink the box, resolve the
 overlaps) for a share of the time, kept when they succeed: a memetic mix, relocation explores
 structures and compression tightens each episode's. With a policy (`SearchConfig.policy`),
 `policy_episodes` episodes advance in lock-step and a share of their moves comes from the
@@ -21,7 +21,7 @@ from typing import Callable
 import numpy as np
 
 from hybridnest.constants import DEBUG_CHECKS
-from hybridnest.construct import construct
+from hybridnest.construct import construct, shelf_layout
 from hybridnest.instance import Instance
 from hybridnest.layout import Layout, layout_cost
 from hybridnest.nfp_cache import NFPCache
@@ -91,7 +91,7 @@ def run_worker(inst: Instance, seed: int, worker: int, budget_s: float | None, m
                 rotations.used[k].append(float(warm.rotation[c]))
         elite.add(total / layout_cost(inst, warm), warm)
         res.occupancy, res.layout = total / layout_cost(inst, warm), warm.copy()
-    next_tick = t0 + cfg.share_every_s
+    next_tick = t0   # the first tick follows the first move: progress and anytime file at once
 
     def out_of_budget() -> bool:
         if moves is not None and res.moves >= moves:
@@ -104,14 +104,16 @@ def run_worker(inst: Instance, seed: int, worker: int, budget_s: float | None, m
             return res.moves >= (1 - cfg.final_share) * moves
         return deadline is not None and time.perf_counter() >= deadline - cfg.final_share * budget_s
 
-    def begin() -> Episode:
+    def begin() -> Episode | None:
         if len(elite) and in_final_phase():   # sparrow's compression phase: intensify the best
             layout = elite.best()[1].copy()
         elif len(elite) and rng.random() < cfg.elite_rate or (res.episodes == 0 and len(elite)):
             layout = elite.sample(rng)
         else:
             aspect = cfg.aspect_max ** rng.random() if cfg.aspect_starts and rng.random() < cfg.aspect_starts else None
-            layout = construct(inst, cache, rotations.draw, rng, aspect)
+            layout = construct(inst, cache, rotations.draw, rng, aspect, out_of_budget)
+            if layout is None:   # the budget ended first
+                return None
         cost = layout_cost(inst, layout)
         return Episode(layout, cost, cost, layout)
 
@@ -144,6 +146,8 @@ def run_worker(inst: Instance, seed: int, worker: int, budget_s: float | None, m
                     res.episodes += 1
                     elite.add(total / ep.best_cost, ep.best_layout)
                 episodes[e] = begin()
+        if out_of_budget():
+            break
         proposals = {}
         if proposer is not None:
             chosen = [e for e in range(len(episodes)) if rng.random() < cfg.policy_mix]
@@ -192,8 +196,9 @@ def run_worker(inst: Instance, seed: int, worker: int, budget_s: float | None, m
                 res.nfps, res.wall_s, res.elites = cache.computed, now - t0, elite.entries()[:4]
                 for occ, lay in hooks.on_tick(res):
                     elite.add(occ, lay)
-    if res.layout is None:  # stopped before any move: a constructive layout still answers
-        res.layout = construct(inst, cache, rotations.draw, rng)
+    if res.layout is None:  # stopped before any move: at a deadline a layout without NFPs
+        res.layout = (shelf_layout(inst) if deadline is not None else None) or \
+            construct(inst, cache, rotations.draw, rng)
         res.occupancy = total / layout_cost(inst, res.layout)
     res.nfps, res.wall_s, res.elites = cache.computed, time.perf_counter() - t0, elite.entries()[:4]
     res.model_s = proposer.model_s if proposer is not None else 0.0

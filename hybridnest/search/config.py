@@ -19,7 +19,7 @@ class SearchConfig:
     ruin_max: int = 3
     side_ruin: float = 0.0          # share of ruins that lift every copy touching one side of the box
     compress_share: float = 0.5     # share of the time spent shrinking episodes' boxes and separating overlaps
-    compress_ratio: float = 0.005   # the largest slice taken out, x the box (search/driver.py)
+    compress_ratio: float = 0.005   # the largest slice taken out, x the box (hybridnest/search/driver.py)
     compress_swap: float = 0.0      # compressions that first swap two large copies (benchmarks/README.md)
     keep_rotation: float = 0.35     # rotation proposals: keep, nudge by a few bins, take one of
     nudge_rotation: float = 0.2     # the item's own axes (min-area rectangle), reuse an angle
@@ -29,7 +29,7 @@ class SearchConfig:
     nfp_time_share: float = 0.5     # new angles only while NFPs took less than this share of time
     share_every_s: float = 2.0      # workers exchange elites this often
     write_every_s: float = 2.0      # the anytime file is rewritten at most this often
-    # the learned policy as a proposal distribution (search/policy_proposals.py)
+    # the learned policy as a proposal distribution (hybridnest/search/policy_proposals.py)
     policy: str | None = None       # checkpoint path; None: heuristic proposals only
     policy_episodes: int = 16       # episodes per worker advancing in lock-step (one forward pass)
     policy_mix: float = 0.5         # share of moves the policy proposes (the rest: heuristic)

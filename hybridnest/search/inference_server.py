@@ -48,7 +48,7 @@ def serve(checkpoint: str, device: str, threads: int, workers: int, requests, re
     import numpy as np
     import torch
 
-    from policy.actor_critic import load_policy
+    from hybridnest.policy.actor_critic import load_policy
 
     _ignore_sigint()
     torch.set_num_threads(threads)

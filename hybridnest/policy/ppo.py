@@ -1,7 +1,7 @@
 """PPO for the learning-to-improve nesting MDP, in one file (CleanRL's ppo.py is the model;
 seed appendix A and DESIGN §5 give every number).
 
-A fresh run may first clone the search heuristic (`imitation_samples`, policy/imitation.py).
+A fresh run may first clone the search heuristic (`imitation_samples`, hybridnest/policy/imitation.py).
 One update:
   1. rollout: `num_envs` episodes of `episode_steps` steps from random constructive layouts of
      freshly drawn kits; the first `warmup_steps` are played by the current policy without being
@@ -69,7 +69,7 @@ class Args:
     bf16: str = "auto"              # auto: on CUDA with bf16 support; "on" / "off" to force
     reward_scale: float = 100.0     # occupancy in percentage points: the max-reward is ~1e-3 per step
     imitation_samples: int = 0      # a fresh run first clones the heuristic on this many states
-    imitation_epochs: int = 4       # (policy/imitation.py; 0 samples: PPO from scratch, as the seed)
+    imitation_epochs: int = 4       # (hybridnest/policy/imitation.py; 0 samples: PPO from scratch, as the seed)
     imitation_lr: float = 3e-4
     imitation_coef: float = 0.0     # weight of that cross-entropy kept in PPO's loss (0: pure PPO)
     imitation_improving_only: bool = False   # clone only the heuristic's moves that lowered the cost

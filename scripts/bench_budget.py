@@ -1,0 +1,106 @@
+"""The budget as the user's wall clock: how long `hybridnest solve --budget B` takes end to end.
+
+Each run is the command a user types, timed from before its process starts to after it exits
+(imports, reading the kit, worker start, the final verification and the written files included),
+against its reference, the budget: the target is at most B + 0.5 s for B >= 5 s, B + 1 s below.
+The kits: two shipped examples and a kit of dense outlines (flattened curves, 2,500-3,000
+vertices each, written here). Runs go one at a time.
+
+`--first-run` measures a fresh install's first solve against a second, warm one: it deletes the
+kernels' numba cache, runs `hybridnest solve examples/pcb4.json --budget 30s` twice and prints
+both occupancies, their wall times and the first run's progress lines (target: within 1 pp).
+
+    python scripts/bench_budget.py [--budgets 2,5,10] [--workers 2] [--first-run]
+"""
+
+from __future__ import annotations
+
+import argparse
+import glob
+import json
+import math
+import os
+import subprocess
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parent.parent
+
+
+def dense_kit(path: Path) -> Path:
+    """Three wavy round boards flattened to 2,500-3,000 vertices, two copies each, 1 mm apart."""
+    items = []
+    for k, (radius, n) in enumerate([(30.0, 3000), (22.0, 2500), (15.0, 3000)]):
+        t = [2 * math.pi * i / n for i in range(n)]
+        r = [radius * (1 + 0.15 * math.sin(5 * a)) for a in t]
+        items.append({"id": f"wavy{k}", "quantity": 2,
+                      "outline": [[ri * math.cos(a), ri * math.sin(a)] for ri, a in zip(r, t)]})
+    path.write_text(json.dumps({"name": "dense", "units": "mm", "spacing": 1.0, "items": items}))
+    return path
+
+
+def timed_solve(kit: Path, budget: str, workers: int, out: Path) -> tuple[float, float, str]:
+    """(wall seconds, occupancy, stderr) of one `hybridnest solve` process."""
+    cmd = [sys.executable, "-m", "hybridnest", "solve", str(kit), "--budget", budget, "--workers", str(workers),
+           "--out", str(out)]
+    t0 = time.perf_counter()
+    p = subprocess.run(cmd, capture_output=True, text=True)
+    wall = time.perf_counter() - t0
+    if p.returncode != 0:
+        raise SystemExit(f"{' '.join(cmd)} failed: {p.stderr.strip()[-500:]}")
+    return wall, json.loads(out.read_text())["occupancy"], p.stderr
+
+
+def clear_kernel_cache() -> int:
+    """Delete the numba cache files of hybridnest's kernels; returns how many."""
+    from hybridnest.search.warmup import kernels
+
+    files = {f for k in kernels() for f in glob.glob(os.path.join(k._cache._cache_path, "*.nb[ic]"))}
+    for f in files:
+        os.remove(f)
+    return len(files)
+
+
+def budget_table(budgets: list[float], workers: int, folder: Path) -> None:
+    kits = [ROOT / "examples" / "pcb4.json", ROOT / "examples" / "pcb8.json", dense_kit(folder / "dense.json")]
+    timed_solve(kits[0], "1", workers, folder / "warm.json")   # a warm kernel cache for every row
+    print(f"| kit | budget | wall (process start to exit) | over budget | target | occupancy |")
+    print("|---|---:|---:|---:|---:|---:|")
+    worst = -math.inf
+    for kit in kits:
+        for b in budgets:
+            wall, occ, _ = timed_solve(kit, f"{b:g}", workers, folder / f"{kit.stem}.solution.json")
+            target = 0.5 if b >= 5 else 1.0
+            worst = max(worst, wall - b - target)
+            print(f"| {kit.stem} | {b:g} s | {wall:.2f} s | {wall - b:+.2f} s | +{target:g} s | {occ:.2%} |", flush=True)
+    print(f"\nworst margin to target: {worst:+.2f} s ({'met' if worst <= 0 else 'MISSED'})")
+
+
+def first_run(workers: int, folder: Path) -> None:
+    kit = ROOT / "examples" / "pcb4.json"
+    print(f"deleted {clear_kernel_cache()} cached kernel files")
+    runs = [timed_solve(kit, "30s", workers, folder / f"run{k}.json") for k in range(2)]
+    for name, (wall, occ, err) in zip(("first (cold cache)", "second (warm)"), runs):
+        print(f"{name}: {occ:.2%} in {wall:.1f} s")
+    print("first run's progress lines:\n  " + "\n  ".join(runs[0][2].strip().splitlines()))
+    gap = 100 * (runs[0][1] - runs[1][1])
+    print(f"first - warm: {gap:+.2f} pp ({'within' if abs(gap) <= 1 else 'NOT within'} 1 pp)")
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--budgets", default="2,5,10", help="comma-separated seconds")
+    ap.add_argument("--workers", type=int, default=2)
+    ap.add_argument("--first-run", action="store_true", help="a cold first solve against a warm one")
+    opts = ap.parse_args()
+    with tempfile.TemporaryDirectory() as d:
+        if opts.first_run:
+            first_run(opts.workers, Path(d))
+        else:
+            budget_table([float(b) for b in opts.budgets.split(",")], opts.workers, Path(d))
+
+
+if __name__ == "__main__":
+    main()
