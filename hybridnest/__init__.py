@@ -1,5 +1,6 @@
 """hybridnest: unconstrained 2D irregular nesting (minimum bounding rectangle, free rotation)."""
 
+from . import budget  # first: a command's budget starts when it is imported
 from .api import solve
 from .errors import InputError
 from .instance import Instance, Item, load_instance

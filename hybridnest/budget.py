@@ -2,11 +2,12 @@
 
 from __future__ import annotations
 
-import os
 import re
 import time
 
 from .errors import InputError
+
+IMPORTED_AT = time.monotonic()
 
 
 def parse_budget(text: str) -> float:
@@ -25,15 +26,9 @@ def parse_budget(text: str) -> float:
     return value
 
 
-def process_started() -> float:
-    """The `time.monotonic()` value at which this process started, so that a command's budget
-    includes the interpreter's start and the imports (Linux's /proc; elsewhere: now)."""
-    try:
-        with open("/proc/self/stat") as f:   # field 22, after the parenthesised command name
-            ticks = float(f.read().rsplit(")", 1)[1].split()[19])
-        with open("/proc/uptime") as f:
-            uptime = float(f.read().split()[0])
-    except (OSError, IndexError, ValueError):
-        return time.monotonic()
-    age = uptime - ticks / os.sysconf("SC_CLK_TCK")
-    return time.monotonic() - max(0.0, age)
+def command_started() -> float:
+    """The `time.monotonic()` value at which this package was first imported: where a command's
+    budget starts (the interpreter's own start, a few hundredths of a second, comes before it).
+    Not the process's start time from /proc: a shell that execs the command (`bash -c "pip
+    install ... && hybridnest solve ..."`) hands over its own, older one."""
+    return IMPORTED_AT

@@ -12,7 +12,7 @@ import threading
 import time
 from pathlib import Path
 
-from .budget import parse_budget, process_started
+from .budget import command_started, parse_budget
 from .errors import InputError
 
 EXIT_INVALID, EXIT_INPUT, EXIT_SIGINT, EXIT_SIGTERM = 1, 2, 130, 143
@@ -148,10 +148,10 @@ def _cmd_solve(args) -> int:
 
     signal.signal(signal.SIGINT, on_signal)
     signal.signal(signal.SIGTERM, on_signal)
-    # the budget counts from the process's start (imports and loading included), but not the
+    # the budget counts from the command's start (imports and loading included), but not the
     # kernels' one-time compile of a fresh install, which runs first and says so
     progress = Progress(None if args.moves is not None else budget, args.quiet, time.monotonic())
-    progress.t0 = process_started() + ensure_compiled(progress.note)
+    progress.t0 = command_started() + ensure_compiled(progress.note)
     sol = solve(inst, budget=budget - EXIT_RESERVE_S, seed=args.seed, workers=args.workers, moves=args.moves,
                 warm_start=warm, config=cfg, out=out, on_progress=progress, stop=stop, policy=args.policy,
                 started=progress.t0)
