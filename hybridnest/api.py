@@ -15,6 +15,12 @@ from .instance import Instance, load_instance
 from .solution import Solution, load_solution, write_atomic
 
 
+# With the default worker count, budgets below this search in the calling process alone: starting
+# worker processes (about a second) costs more than a second worker gains (3 s budgets: one
+# in-process worker ahead on 4 of 4 kit x seed runs of pcb8 / land8; 4 s: behind on 3 of 4).
+IN_PROCESS_BELOW_S = 4.0
+
+
 def resolve_policy(inst: Instance, policy: str | Path) -> str | None:
     """The checkpoint a `--policy` value names (None: heuristic only): a path, "none", "auto" (the
     shipped checkpoint for the kit's size where its record says it helps) or "shipped" (that
@@ -47,9 +53,9 @@ def solve(instance: Instance | str | Path | dict, budget: float = 60.0, seed: in
     included; a fresh install's one-time kernel compile is not counted (it runs first, and
     `on_status` hears that it does; default: a warning on stderr). `moves` given: the budget is
     ignored, each worker makes exactly that many moves and the result is deterministic for seed
-    and worker count. workers:
-    processes (default: all cores). out: anytime JSON (+ .svg) rewritten whenever the best
-    layout improves. on_progress(best_occupancy, moves) is called about twice a second;
+    and worker count. workers: processes (default: all cores; below IN_PROCESS_BELOW_S seconds
+    of budget, the calling process alone). out: anytime JSON (+ .svg) rewritten whenever the
+    best layout improves. on_progress(best_occupancy, moves) is called about twice a second;
     setting `stop` ends the search within a move and still returns the best layout. policy:
     a checkpoint path, "auto" (the shipped checkpoint for the kit size when it is known to help,
     else none) or "none"/None (heuristic proposals only); overrides `config.policy`.
@@ -65,7 +71,9 @@ def solve(instance: Instance | str | Path | dict, budget: float = 60.0, seed: in
     cfg = config if isinstance(config, SearchConfig) else SearchConfig.from_dict(config or {})
     if policy is not None:
         cfg = replace(cfg, policy=resolve_policy(inst, policy))
-    workers = max(1, workers or os.cpu_count() or 1)
+    if workers is None:
+        workers = 1 if moves is None and budget < IN_PROCESS_BELOW_S else os.cpu_count() or 1
+    workers = max(1, workers)
     stats = {"budget_s": None if moves is not None else budget, "seed": seed, "workers": workers,
              "policy": cfg.policy}
     left = None if moves is not None else budget - (time.monotonic() - started)

@@ -10,7 +10,7 @@ vertices each, written here). Runs go one at a time.
 kernels' numba cache, runs `hybridnest solve examples/pcb4.json --budget 30s` twice and prints
 both occupancies, their wall times and the first run's progress lines (target: within 1 pp).
 
-    python scripts/bench_budget.py [--budgets 2,5,10] [--workers 2] [--first-run]
+    python scripts/bench_budget.py [--budgets 2,5,10] [--workers N] [--first-run]
 """
 
 from __future__ import annotations
@@ -41,10 +41,10 @@ def dense_kit(path: Path) -> Path:
     return path
 
 
-def timed_solve(kit: Path, budget: str, workers: int, out: Path) -> tuple[float, float, str]:
+def timed_solve(kit: Path, budget: str, workers: int | None, out: Path) -> tuple[float, float, str]:
     """(wall seconds, occupancy, stderr) of one `hybridnest solve` process."""
-    cmd = [sys.executable, "-m", "hybridnest", "solve", str(kit), "--budget", budget, "--workers", str(workers),
-           "--out", str(out)]
+    cmd = [sys.executable, "-m", "hybridnest", "solve", str(kit), "--budget", budget, "--out", str(out)]
+    cmd += [] if workers is None else ["--workers", str(workers)]
     t0 = time.perf_counter()
     p = subprocess.run(cmd, capture_output=True, text=True)
     wall = time.perf_counter() - t0
@@ -63,10 +63,10 @@ def clear_kernel_cache() -> int:
     return len(files)
 
 
-def budget_table(budgets: list[float], workers: int, folder: Path) -> None:
+def budget_table(budgets: list[float], workers: int | None, folder: Path) -> None:
     kits = [ROOT / "examples" / "pcb4.json", ROOT / "examples" / "pcb8.json", dense_kit(folder / "dense.json")]
     timed_solve(kits[0], "1", workers, folder / "warm.json")   # a warm kernel cache for every row
-    print(f"| kit | budget | wall (process start to exit) | over budget | target | occupancy |")
+    print("| kit | budget | wall (process start to exit) | over budget | target | occupancy |")
     print("|---|---:|---:|---:|---:|---:|")
     worst = -math.inf
     for kit in kits:
@@ -78,7 +78,7 @@ def budget_table(budgets: list[float], workers: int, folder: Path) -> None:
     print(f"\nworst margin to target: {worst:+.2f} s ({'met' if worst <= 0 else 'MISSED'})")
 
 
-def first_run(workers: int, folder: Path) -> None:
+def first_run(workers: int | None, folder: Path) -> None:
     kit = ROOT / "examples" / "pcb4.json"
     print(f"deleted {clear_kernel_cache()} cached kernel files")
     runs = [timed_solve(kit, "30s", workers, folder / f"run{k}.json") for k in range(2)]
@@ -92,7 +92,7 @@ def first_run(workers: int, folder: Path) -> None:
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--budgets", default="2,5,10", help="comma-separated seconds")
-    ap.add_argument("--workers", type=int, default=2)
+    ap.add_argument("--workers", type=int, default=None, help="default: the command's own default")
     ap.add_argument("--first-run", action="store_true", help="a cold first solve against a warm one")
     opts = ap.parse_args()
     with tempfile.TemporaryDirectory() as d:
