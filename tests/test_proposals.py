@@ -104,3 +104,25 @@ def test_shelf_layout_is_valid_without_nfps(name):
         layout = shelf_layout(kit)
         assert layout is not None and not layout_problems(kit, layout)
         assert all(r in kit.allowed_rotations(k) for k, r in zip(kit.copies, layout.rotation))
+
+
+def test_lattice_rows_of_many_copies():
+    """Rows of boxes at the items' own axes: valid when aimed at an aspect, and at the row width
+    of least cost, for 20 copies of a board plus 6 round ones, far tighter than the greedy."""
+    from hybridnest.construct import shelf_layout
+
+    board = [[0, 0], [50, 0], [50, 30], [0, 30]]
+    disc = [[15 + 15 * np.cos(t), 15 + 15 * np.sin(t)] for t in np.linspace(0, 2 * np.pi, 32, endpoint=False)]
+    inst = load_instance({"spacing": 2.0, "items": [{"outline": rotate(np.array(board, float), 30.0).tolist(),
+                                                     "quantity": 20}, {"outline": disc, "quantity": 6}]})
+    rotations = RotationProposal(inst, SearchConfig())
+    turn = [rotations.aligned[k][0] for k in range(len(inst.items))]
+    for aspect in (1.0, 2.0, 0.5):
+        layout = shelf_layout(inst, np.array([turn[k] for k in inst.copies]), aspect)
+        assert layout is not None and not layout_problems(inst, layout)
+        x0, y0, x1, y1 = bounding_box(inst, layout)
+        assert 0.6 * aspect < (x1 - x0) / (y1 - y0) < 1.6 * aspect
+    best = shelf_layout(inst, np.array([turn[k] for k in inst.copies]))
+    assert not layout_problems(inst, best) and inst.total_area / layout_cost(inst, best) > 0.88
+    greedy = construct(inst, NFPCache(inst), rotations.draw, np.random.default_rng(0))
+    assert inst.total_area / layout_cost(inst, greedy) < 0.8

@@ -14,6 +14,7 @@ class SearchConfig:
     final_share: float = 0.2        # the last part of the budget starts every episode from the best layout
     aspect_starts: float = 0.5      # share of constructive starts aimed at a box shape (construct.py) ...
     aspect_max: float = 2.0         # ... of aspect ratio drawn log-uniformly in [1, aspect_max]
+    lattice_starts: float = 0.25    # share of fresh starts laid as rows of boxes along the items' axes (no NFPs)
     boundary_pick: float = 0.6      # share of moves that pick a copy on the bounding box's edge
     ruin_rate: float = 0.2          # share of moves that lift and reinsert 2..ruin_max copies
     ruin_max: int = 3
@@ -53,8 +54,8 @@ class SearchConfig:
             raise ValueError(f"policy_server must be 'auto', 'on' or 'off', got {cfg.policy_server!r}")
         if not 0 <= cfg.final_share <= 1:
             raise ValueError(f"final_share must be in [0, 1], got {cfg.final_share!r}")
-        if not 0 <= cfg.aspect_starts <= 1 or cfg.aspect_max < 1:
-            raise ValueError("aspect_starts must be in [0, 1] and aspect_max >= 1")
+        if not 0 <= cfg.aspect_starts <= 1 or cfg.aspect_max < 1 or not 0 <= cfg.lattice_starts <= 1:
+            raise ValueError("aspect_starts and lattice_starts must be in [0, 1] and aspect_max >= 1")
         if not 0 <= cfg.policy_mix <= 1 or cfg.policy_temperature <= 0 or cfg.policy_episodes < 1:
             raise ValueError("policy_mix must be in [0, 1], policy_temperature > 0, policy_episodes >= 1")
         return cfg

@@ -104,11 +104,21 @@ def run_worker(inst: Instance, seed: int, worker: int, budget_s: float | None, m
             return res.moves >= (1 - cfg.final_share) * moves
         return deadline is not None and time.perf_counter() >= deadline - cfg.final_share * budget_s
 
+    def lattice_start() -> Layout | None:
+        """Rows of boxes along the items' own axes, each item's long side along x or y (drawn),
+        at the row width of least panel cost."""
+        turn = [rotations.aligned[k][int(rng.integers(min(2, len(rotations.aligned[k]))))]
+                for k in range(len(inst.items))]
+        return shelf_layout(inst, np.array([turn[k] for k in inst.copies]))
+
     def begin() -> Episode | None:
         if len(elite) and in_final_phase():   # sparrow's compression phase: intensify the best
             layout = elite.best()[1].copy()
         elif len(elite) and rng.random() < cfg.elite_rate or (res.episodes == 0 and len(elite)):
             layout = elite.sample(rng)
+        elif cfg.lattice_starts and (res.episodes == 0 and worker == 0 or rng.random() < cfg.lattice_starts) \
+                and (layout := lattice_start()) is not None:
+            pass   # worker 0 starts from one at once: a layout in milliseconds whatever the kit
         else:
             aspect = cfg.aspect_max ** rng.random() if cfg.aspect_starts and rng.random() < cfg.aspect_starts else None
             layout = construct(inst, cache, rotations.draw, rng, aspect, out_of_budget)

@@ -1,0 +1,72 @@
+"""Write the panel-order benchmark tier benchmarks/orders/ (deterministic, seed 2028): what a
+panelization user sends, a few board types in tens to hundreds of copies, 2 mm router spacing.
+
+Each kit draws 1-4 board types (rounded rectangles, round boards, L and U boards, notched
+boards, boards with a cut-out; sizes 15-80 mm) and splits its copies among them (every type at
+least twice, the rest multinomial). Kits of 24, 48, 96, 96, 200 and 400 copies.
+
+    python scripts/make_orders.py [--out benchmarks/orders]
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+from pathlib import Path
+
+import numpy as np
+
+ROOT = Path(__file__).resolve().parent.parent
+sys.path.insert(0, str(ROOT / "scripts"))
+from make_examples import circle, l_board, rounded_rect, u_board  # noqa: E402
+
+SEED = 2028
+COPIES = (24, 48, 96, 96, 200, 400)
+SPACING = 2.0
+KINDS = ("rounded", "round", "l", "u", "notched", "cutout")
+
+
+def board(kind: str, rng: np.random.Generator) -> dict:
+    """One board type: outline (and holes) in mm, lower-left near the origin."""
+    w, h = (float(v) for v in np.round(rng.uniform(20, 80, 2), 1))
+    w, h = max(w, h), min(w, h)
+    t = round(float(rng.uniform(0.3, 0.45)) * h, 1)
+    if kind == "rounded":
+        return {"outline": rounded_rect(w, h, round(float(rng.uniform(1, 4)), 1))}
+    if kind == "round":
+        return {"outline": circle(round(float(rng.uniform(15, 50)), 1))}
+    if kind == "l":
+        return {"outline": l_board(w, h, t)}
+    if kind == "u":
+        return {"outline": u_board(w, h, t)}
+    if kind == "notched":   # a connector notch in the top edge
+        a, b = round(0.35 * w, 1), round(0.65 * w, 1)
+        return {"outline": [[0, 0], [w, 0], [w, h], [b, h], [b, h - t / 2], [a, h - t / 2], [a, h], [0, h]]}
+    # a board with a rectangular cut-out (an enclosure window)
+    return {"outline": rounded_rect(w, h, 2.0), "holes": [[[t, t], [t, h - t], [w - t, h - t], [w - t, t]]]}
+
+
+def order(copies: int, rng: np.random.Generator, index: int) -> dict:
+    types = int(rng.integers(1, 5))
+    kinds = rng.choice(KINDS, size=types, replace=False)
+    counts = 2 + rng.multinomial(copies - 2 * types, np.full(types, 1 / types))
+    items = [{"id": f"{kind}{k}", **board(str(kind), rng), "quantity": int(n)}
+             for k, (kind, n) in enumerate(zip(kinds, counts))]
+    return {"name": f"order_{index:02d}_{copies}", "units": "mm", "spacing": SPACING, "items": items}
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--out", default=str(ROOT / "benchmarks" / "orders"))
+    out = Path(ap.parse_args().out)
+    out.mkdir(parents=True, exist_ok=True)
+    rng = np.random.default_rng(SEED)
+    for index, copies in enumerate(COPIES):
+        kit = order(copies, rng, index)
+        (out / f"{kit['name']}.json").write_text(json.dumps(kit, indent=1) + "\n")
+        print(kit["name"], [(it["id"], it["quantity"]) for it in kit["items"]])
+
+
+if __name__ == "__main__":
+    main()
