@@ -67,6 +67,7 @@ class Episode:
     best_layout: Layout
     moves: int = 0
     unshrinkable: float = -1.0   # the cost at which compression found nothing to do
+    start: str = "elite"         # where it started: "elite", "lattice" or "construct"
 
 
 def run_worker(inst: Instance, seed: int, worker: int, budget_s: float | None, moves: int | None,
@@ -111,21 +112,31 @@ def run_worker(inst: Instance, seed: int, worker: int, budget_s: float | None, m
                 for k in range(len(inst.items))]
         return shelf_layout(inst, np.array([turn[k] for k in inst.copies]))
 
+    # the best episode of each kind of fresh start: lattice starts go on only while they pay
+    # (rows of boxes suit boards, not coastlines), judged once each kind has ended an episode
+    best_of_start = {"lattice": 0.0, "construct": 0.0}
+
+    def lattice_pays() -> bool:
+        lattice, greedy = best_of_start["lattice"], best_of_start["construct"]
+        return not lattice or not greedy or lattice >= greedy
+
     def begin() -> Episode | None:
+        start = "elite"
         if len(elite) and in_final_phase():   # sparrow's compression phase: intensify the best
             layout = elite.best()[1].copy()
         elif len(elite) and rng.random() < cfg.elite_rate or (res.episodes == 0 and len(elite)):
             layout = elite.sample(rng)
         elif cfg.lattice_starts and (res.episodes == 0 and worker == 0 or rng.random() < cfg.lattice_starts) \
-                and (layout := lattice_start()) is not None:
-            pass   # worker 0 starts from one at once: a layout in milliseconds whatever the kit
+                and lattice_pays() and (layout := lattice_start()) is not None:
+            start = "lattice"   # worker 0 starts from one at once: a layout in milliseconds whatever the kit
         else:
+            start = "construct"
             aspect = cfg.aspect_max ** rng.random() if cfg.aspect_starts and rng.random() < cfg.aspect_starts else None
             layout = construct(inst, cache, rotations.draw, rng, aspect, out_of_budget)
             if layout is None:   # the budget ended first
                 return None
         cost = layout_cost(inst, layout)
-        return Episode(layout, cost, cost, layout)
+        return Episode(layout, cost, cost, layout, start=start)
 
     def policy_step(ep: Episode, proposal) -> tuple[Layout, float] | None:
         c, rot, p = proposal
@@ -155,6 +166,8 @@ def run_worker(inst: Instance, seed: int, worker: int, budget_s: float | None, m
                 if ep is not None:
                     res.episodes += 1
                     elite.add(total / ep.best_cost, ep.best_layout)
+                    if ep.start in best_of_start:
+                        best_of_start[ep.start] = max(best_of_start[ep.start], total / ep.best_cost)
                 episodes[e] = begin()
         if out_of_budget():
             break
