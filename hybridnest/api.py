@@ -87,6 +87,7 @@ def solve(instance: Instance | str | Path | dict, budget: float = 60.0, seed: in
                  moves=sum(r.moves for r in results), moves_best_worker=best.moves,
                  episodes=sum(r.episodes for r in results), nfps_computed=sum(r.nfps for r in results),
                  policy_model_s=round(sum(r.model_s for r in results), 3))
+    stats["history"] = _history(results, time.time() - (time.monotonic() - started))
     sol = finished_solution(inst, best.layout, stats)
     problems = sol.problems()
     if problems:  # never hand out an invalid layout
@@ -95,3 +96,12 @@ def solve(instance: Instance | str | Path | dict, budget: float = 60.0, seed: in
         write_atomic(out, sol.to_json())
         write_atomic(Path(out).with_suffix(".svg"), sol.to_svg())
     return sol
+
+
+def _history(results: list, started_at: float) -> list[list[float]]:
+    """[seconds since the budget's start, occupancy] whenever any worker found a new best."""
+    out: list[list[float]] = []
+    for t, occ in sorted(h for r in results for h in r.history):
+        if not out or occ > out[-1][1]:
+            out.append([round(t - started_at, 3), round(occ, 6)])
+    return out

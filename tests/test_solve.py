@@ -169,3 +169,10 @@ def test_small_and_degenerate_kits(items):
     assert sol.problems() == [] and 0 < sol.occupancy <= 1
     if "rotations" in items[0]:
         assert all(p["rotation"] == 45.0 for p in sol.placements)
+
+
+def test_history_records_every_new_best(small_kit):
+    sol = solve(load_instance(small_kit), moves=60, workers=2)
+    history = sol.stats["history"]
+    assert history and all(a[0] <= b[0] and a[1] < b[1] for a, b in zip(history, history[1:]))
+    assert history[-1][1] <= sol.occupancy + 1e-6   # the final layout is turned to its best whole rotation

@@ -46,6 +46,7 @@ class WorkerResult:
     wall_s: float = 0.0
     model_s: float = 0.0       # in the policy's forward passes
     elites: list = field(default_factory=list)
+    history: list = field(default_factory=list)   # (time.time(), occupancy) at each new best
 
 
 @dataclass
@@ -213,6 +214,7 @@ def run_worker(inst: Instance, seed: int, worker: int, budget_s: float | None, m
             if total / ep.best_cost > res.occupancy * (1 + 1e-12):
                 res.occupancy, res.layout = total / ep.best_cost, ep.best_layout.copy()
                 res.time_to_best_s = time.perf_counter() - t0
+                res.history.append((time.time(), res.occupancy))
             now = time.perf_counter()
             if now >= next_tick:
                 next_tick = now + cfg.share_every_s
