@@ -30,9 +30,9 @@ class Progress:
     """elapsed/budget, best occupancy and moves/s: a redrawn bar on a terminal, plain lines
     every few seconds otherwise."""
 
-    def __init__(self, budget: float | None, quiet: bool, started: float):
+    def __init__(self, budget: float | None, quiet: bool):
         self.budget, self.quiet = budget, quiet
-        self.t0 = started   # time.monotonic() of the budget's start
+        self.t0 = time.monotonic()   # the budget's start: set by the caller when it is earlier
         self.tty = sys.stderr.isatty()
         self.last_line = -math.inf
 
@@ -150,7 +150,7 @@ def _cmd_solve(args) -> int:
     signal.signal(signal.SIGTERM, on_signal)
     # the budget counts from the command's start (imports and loading included), but not the
     # kernels' one-time compile of a fresh install, which runs first and says so
-    progress = Progress(None if args.moves is not None else budget, args.quiet, time.monotonic())
+    progress = Progress(None if args.moves is not None else budget, args.quiet)
     progress.t0 = command_started() + ensure_compiled(progress.note)
     sol = solve(inst, budget=budget - EXIT_RESERVE_S, seed=args.seed, workers=args.workers, moves=args.moves,
                 warm_start=warm, config=cfg, out=out, on_progress=progress, stop=stop, policy=args.policy,

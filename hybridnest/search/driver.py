@@ -33,6 +33,7 @@ from .proposals import RotationProposal, not_worse, relocate, ruin_and_recreate
 from .separator import compress
 
 COMPRESS_RANGE = 20.0   # compression slices are log-uniform in [compress_ratio / 20, compress_ratio]
+STEP_WEIGHT = 0.2       # a worker expects its next step to take the running mean of its steps' times
 
 
 @dataclass
@@ -53,10 +54,12 @@ class WorkerResult:
 class Hooks:
     """How a worker talks to the world: `should_stop()` polled every move; `on_tick(result)`
     called about every `SearchConfig.share_every_s`, returning elites from other workers;
-    `inference`: the policy server's endpoint, when one serves this worker."""
+    `inference`: the policy server's endpoint, when one serves this worker; `reserve_s()`: how
+    long before the deadline to stop, for what happens after (handing out the best layout)."""
     should_stop: Callable[[], bool] = lambda: False
     on_tick: Callable[[WorkerResult], list] = lambda r: []
     inference: object | None = None
+    reserve_s: Callable[[], float] = lambda: 0.0
 
 
 @dataclass
@@ -95,10 +98,20 @@ def run_worker(inst: Instance, seed: int, worker: int, budget_s: float | None, m
         res.occupancy, res.layout = total / layout_cost(inst, warm), warm.copy()
     next_tick = t0   # the first tick follows the first move: progress and anytime file at once
 
+    checked = {"at": None, "step_s": 0.0}   # running mean of the time between two budget checks
+
     def out_of_budget() -> bool:
+        """Out of moves or stopped; or out of time, where the next step (about the running mean
+        of the last ones) and the hooks' reserve would end past the deadline."""
         if moves is not None and res.moves >= moves:
             return True
-        return (deadline is not None and time.perf_counter() >= deadline) or hooks.should_stop()
+        now = time.perf_counter()
+        if checked["at"] is not None:
+            checked["step_s"] += STEP_WEIGHT * (now - checked["at"] - checked["step_s"])
+        checked["at"] = now
+        if deadline is not None and now + checked["step_s"] + hooks.reserve_s() >= deadline:
+            return True
+        return hooks.should_stop()
 
     def in_final_phase() -> bool:
         """The last `final_share` of the budget (of the moves in a fixed-move run)."""

@@ -29,7 +29,6 @@ from .driver import Hooks, WorkerResult, run_worker
 
 STOP_POLL_S = 0.2
 FINISH_RESERVE_S = 0.3   # of the budget, kept for the parent: collect the results, write, exit
-MOVE_WEIGHT = 0.2        # a worker expects its next move to take the running mean of its moves' times
 
 
 @dataclass
@@ -82,9 +81,8 @@ def worker_main(inst: Instance, seed: int, worker: int, ends_at: float | None, m
                 stop: threading.Event | None = None) -> WorkerResult:
     """One worker, searching until the wall-clock time `ends_at` (time.time(); None: `moves`
     decides), so the time it took to start counts against the budget. It stops early by what
-    a move takes (a running mean) and by what handing out its best layout takes (turned, verified and
-    written: measured on its first anytime offer), so that the parent's last steps fit the
-    budget too. In a child process (no `stop` given) SIGINT ends it gracefully; in the calling
+    handing out its best layout takes (turned, verified and written: measured on its anytime
+    offers), so that the parent's last steps fit the budget too. In a child process (no `stop` given) SIGINT ends it gracefully; in the calling
     process the caller owns the signals and sets `stop`."""
     budget_s = None if ends_at is None else max(0.0, ends_at - time.time())
     if stop is None:
@@ -92,15 +90,10 @@ def worker_main(inst: Instance, seed: int, worker: int, ends_at: float | None, m
         signal.signal(signal.SIGINT, lambda *_: stop.set())
     last_poll = [0.0]
     written = [0.0]
-    last_move, move_s, finish_s = [None], [0.0], [0.0]
+    finish_s = [0.0]
 
-    def should_stop() -> bool:   # polled once a move
+    def should_stop() -> bool:
         now = time.monotonic()
-        if last_move[0] is not None:
-            move_s[0] += MOVE_WEIGHT * (now - last_move[0] - move_s[0])
-        last_move[0] = now
-        if ends_at is not None and time.time() + move_s[0] + finish_s[0] >= ends_at:
-            return True
         if now - last_poll[0] > STOP_POLL_S:
             last_poll[0] = now
             if shared.stop_file.exists():
@@ -125,7 +118,8 @@ def worker_main(inst: Instance, seed: int, worker: int, ends_at: float | None, m
                 incoming += d["elites"] if d else []
         return incoming
 
-    return run_worker(inst, seed, worker, budget_s, moves, cfg, warm, Hooks(should_stop, on_tick, inference))
+    return run_worker(inst, seed, worker, budget_s, moves, cfg, warm,
+                      Hooks(should_stop, on_tick, inference, reserve_s=lambda: finish_s[0]))
 
 
 def progress_of(shared: Shared) -> tuple[float, int]:
