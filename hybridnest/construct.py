@@ -31,12 +31,13 @@ RotationDraw = Callable[[int, float | None, np.random.Generator], float]
 def insert_copies(inst: Instance, cache: NFPCache, draw_rotation: RotationDraw, layout: Layout,
                   order: Iterable[int], present: np.ndarray, rng: np.random.Generator, tries: int,
                   has_rotation: bool, aspect: float | None = None,
-                  should_stop: Callable[[], bool] | None = None) -> float | None:
+                  should_stop: Callable[[], bool] | None = None,
+                  window: Callable[[int, float], np.ndarray | None] | None = None) -> float | None:
     """Put the copies of `order` back one by one at their least-box point of ∂F (against the
     copies flagged in `present`, which grows); rotations are drawn from the copies' current ones
     when `has_rotation`; `aspect` as for `best_placement`. Returns the final cost of the last
     placement (the panel cost without `aspect`), None on failure or when `should_stop()` said so
-    before a copy."""
+    before a copy. `window(copy, rotation)`: where each may go (`best_placement`)."""
     cost = None
     for c in order:
         if should_stop is not None and should_stop():
@@ -44,7 +45,8 @@ def insert_copies(inst: Instance, cache: NFPCache, draw_rotation: RotationDraw, 
         c = int(c)
         for _ in range(tries):
             rot = draw_rotation(inst.copies[c], float(layout.rotation[c]) if has_rotation else None, rng)
-            p = best_placement(inst, cache, layout, c, rot, rng, present, aspect=aspect)
+            p = best_placement(inst, cache, layout, c, rot, rng, present, aspect=aspect,
+                               window=None if window is None else window(c, rot))
             if p is not None:
                 break
         else:

@@ -14,7 +14,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .geometry import Ring, region, region_rings, resample_ring
+from .geometry import Ring, box_minus_region, region, region_rings, resample_ring
 from .instance import Instance
 from .layout import Layout, copy_boxes, rotated_box
 from .nfp_cache import NFPCache
@@ -25,15 +25,26 @@ MAX_CHECKED = 64  # candidates tried, best first, before a move gives up
 
 
 def forbidden_boundary(inst: Instance, cache: NFPCache, layout: Layout, c: int, rot: float,
-                       present: np.ndarray | None = None) -> list[Ring]:
+                       present: np.ndarray | None = None, window: np.ndarray | None = None) -> list[Ring]:
     """Rings of ∂F for copy c at rotation `rot`, against the copies flagged in `present`
-    (default: all others)."""
-    copies = inst.copies
-    others = [j for j in range(len(copies)) if j != c and (present is None or present[j])]
+    (default: all others). With `window` ([x0, y0, x1, y1] of c's translations) the boundary of
+    the free translations inside it instead: only the copies whose NFPs reach into the window
+    are read, so a move's cost follows its neighbourhood, not the kit; every point of those
+    rings places the copy without overlap (W's own edges included, where no copy touches)."""
+    copies = inst.copies_array
+    keep = np.ones(len(copies), bool) if present is None else present.copy()
+    keep[c] = False
+    if window is not None:
+        reach = cache.reach_boxes(copy_boxes(inst, layout), copies, rotated_box(inst, int(copies[c]), rot),
+                                  int(copies[c]))
+        keep &= (reach[:, :2] < window[2:]).all(axis=1) & (reach[:, 2:] > window[:2]).all(axis=1)
+    others = np.flatnonzero(keep)
     rings: list[Ring] = []
     for j in others:
-        rings += cache.placed(copies[j], float(layout.rotation[j]), layout.translation[j],
-                              copies[c], rot)
+        rings += cache.placed(int(copies[j]), float(layout.rotation[j]), layout.translation[j],
+                              int(copies[c]), rot)
+    if window is not None:
+        return box_minus_region(window, rings, cache.scale)
     if len(others) <= 1:
         return rings
     return region_rings(region(rings, cache.scale), cache.scale)
@@ -105,17 +116,19 @@ def others_box(inst: Instance, layout: Layout, c: int, present: np.ndarray | Non
 
 def best_placement(inst: Instance, cache: NFPCache, layout: Layout, c: int, rot: float,
                    rng: np.random.Generator, present: np.ndarray | None = None,
-                   rings: list[Ring] | None = None, aspect: float | None = None) -> Placement | None:
+                   rings: list[Ring] | None = None, aspect: float | None = None,
+                   window: np.ndarray | None = None) -> Placement | None:
     """The point of ∂F of least panel cost (ties: nearest the others' centre, then random); None
     when no point of ∂F fits the panel. `aspect`: the cost of `evaluate` aimed at that shape
-    (the candidates are then a heuristic: its minimum on an edge can lie between them)."""
+    (the candidates are then a heuristic: its minimum on an edge can lie between them).
+    `window`: the least-cost free translation within it (`forbidden_boundary`)."""
     box = rotated_box(inst, inst.copies[c], rot)
     others = others_box(inst, layout, c, present)
     if others is None:
         cost = float(evaluate(inst, np.zeros((1, 2)), box, None, aspect)[0][0])
         return Placement(np.zeros(2), cost, 0.0) if np.isfinite(cost) else None
     if rings is None:
-        rings = forbidden_boundary(inst, cache, layout, c, rot, present)
+        rings = forbidden_boundary(inst, cache, layout, c, rot, present, window)
     if not rings:
         return None
     pts = _candidates(rings, box, others)

@@ -117,6 +117,13 @@ def region_rings(section: CrossSection, scale: float) -> list[Ring]:
     return [np.asarray(p, dtype=np.float64) / scale for p in section.to_polygons()]
 
 
+def box_minus_region(box: np.ndarray, rings: list[Ring], scale: float) -> list[Ring]:
+    """The rings of the box [x0, y0, x1, y1] less the region of `rings` (as `region_rings`)."""
+    x0, y0, x1, y1 = box
+    free = region([np.array([[x0, y0], [x1, y0], [x1, y1], [x0, y1]])], scale)
+    return region_rings(free - region(rings, scale) if rings else free, scale)
+
+
 def offset_polygon(outline: Ring, holes: list[Ring], delta: float, scale: float) -> list[Ring]:
     """Outline grown and holes shrunk by `delta`, conservatively (mitred corners, squared past
     twice `delta`, contain the rounded offset). Returns rings, outlines CCW and holes CW; several

@@ -61,6 +61,13 @@ class Instance:
         return tuple(k for k, it in enumerate(self.items) for _ in range(it.quantity))
 
     @cached_property
+    def copies_array(self) -> np.ndarray:
+        """`copies` as a read-only integer array, for vectorized lookups."""
+        out = np.array(self.copies, dtype=np.int64)
+        out.flags.writeable = False
+        return out
+
+    @cached_property
     def total_area(self) -> float:
         return sum(it.area * it.quantity for it in self.items)
 

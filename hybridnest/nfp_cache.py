@@ -55,7 +55,12 @@ def _angle_key(degrees: float) -> float:
 class NFPCache:
     def __init__(self, inst: Instance):
         self.scale = CLIPPER_RANGE / inst.length_scale
-        self.shapes = [Shape(collision_rings(inst, k, self.scale)) for k in range(len(inst.items))]
+        rings = [collision_rings(inst, k, self.scale) for k in range(len(inst.items))]
+        self.shapes = [Shape(r) for r in rings]
+        # how far an item's collision shape reaches past its outline: at any rotation its box
+        # lies within the outline's box grown by this much (the extremes are vertices)
+        self.pad = np.array([max(shapely.Polygon(it.outline).distance(shapely.points(r[0])).max(), 0.0)
+                             for it, r in zip(inst.items, rings)])
         self._store: dict[tuple[int, int, float], list[Ring]] = {}
         self._oriented: OrderedDict[tuple[int, int, float, float], OrientedNFP] = OrderedDict()
         self.computed = 0
@@ -98,6 +103,13 @@ class NFPCache:
         if len(self._oriented) > ORIENTED_NFPS:
             self._oriented.popitem(last=False)
         return hit
+
+    def reach_boxes(self, boxes: np.ndarray, items: np.ndarray, box: np.ndarray, item: int) -> np.ndarray:
+        """Boxes that hold the placed NFPs of copies with outline boxes `boxes` (placed) of
+        `items` for a copy of `item` whose box at translation 0 is `box`, without reading them:
+        the boxes' Minkowski difference, grown by both collision pads."""
+        grow = (self.pad[items] + self.pad[item])[:, None]
+        return np.hstack([boxes[:, :2] - box[2:] - grow, boxes[:, 2:] - box[:2] + grow])
 
     def placed(self, a: int, rot_a: float, pos_a: np.ndarray, b: int, rot_b: float) -> list[Ring]:
         """NFP of item a placed at (rot_a, pos_a) for item b moving at rotation rot_b."""

@@ -3,7 +3,9 @@ panelization user sends, a few board types in tens to hundreds of copies, 2 mm r
 
 Each kit draws 1-4 board types (rounded rectangles, round boards, L and U boards, notched
 boards, boards with a cut-out; sizes 15-80 mm) and splits its copies among them (every type at
-least twice, the rest multinomial). Kits of 24, 48, 96, 96, 200 and 400 copies.
+least twice, the rest multinomial). Kits of 24, 48, 96, 96, 200 and 400 copies. Beside them,
+kits of many copies of natural outlines (seed 2029, its own stream): 2-4 outlines drawn from the
+committed P8 kits (the dataset's test split) in 48, 96 and 200 copies, spacing 0.25 or 0.5.
 
     python scripts/make_orders.py [--out benchmarks/orders]
 """
@@ -24,6 +26,9 @@ from make_examples import circle, l_board, rounded_rect, u_board  # noqa: E402
 SEED = 2028
 COPIES = (24, 48, 96, 96, 200, 400)
 SPACING = 2.0
+NATURAL_SEED = 2029
+NATURAL_COPIES = (48, 96, 200)
+NATURAL_SPACINGS = (0.25, 0.5)
 KINDS = ("rounded", "round", "l", "u", "notched", "cutout")
 
 
@@ -56,6 +61,18 @@ def order(copies: int, rng: np.random.Generator, index: int) -> dict:
     return {"name": f"order_{index:02d}_{copies}", "units": "mm", "spacing": SPACING, "items": items}
 
 
+def natural(copies: int, rng: np.random.Generator, index: int) -> dict:
+    outlines = [it["outline"] for kit in sorted((ROOT / "benchmarks" / "p8").glob("*.json"))
+                for it in json.loads(kit.read_text())["items"]]
+    types = int(rng.integers(2, 5))
+    picked = rng.choice(len(outlines), size=types, replace=False)
+    counts = 2 + rng.multinomial(copies - 2 * types, np.full(types, 1 / types))
+    items = [{"id": f"natural{k}", "outline": outlines[int(i)], "quantity": int(n)}
+             for k, (i, n) in enumerate(zip(picked, counts))]
+    return {"name": f"natural_{index:02d}_{copies}", "units": "", "spacing": float(rng.choice(NATURAL_SPACINGS)),
+            "items": items}
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--out", default=str(ROOT / "benchmarks" / "orders"))
@@ -66,6 +83,11 @@ def main() -> None:
         kit = order(copies, rng, index)
         (out / f"{kit['name']}.json").write_text(json.dumps(kit, indent=1) + "\n")
         print(kit["name"], [(it["id"], it["quantity"]) for it in kit["items"]])
+    rng = np.random.default_rng(NATURAL_SEED)
+    for index, copies in enumerate(NATURAL_COPIES):
+        kit = natural(copies, rng, index)
+        (out / f"{kit['name']}.json").write_text(json.dumps(kit, indent=1) + "\n")
+        print(kit["name"], kit["spacing"], [(len(it["outline"]), it["quantity"]) for it in kit["items"]])
 
 
 if __name__ == "__main__":

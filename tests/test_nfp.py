@@ -102,6 +102,7 @@ def test_a_symmetric_pair_takes_the_exact_route():
 @settings(max_examples=20, deadline=None)
 @given(st.integers(30, 400), st.integers(0, 10**6), st.floats(0, 360))
 @example(205, 143989, 124.62905402674414)   # a piece whose vertex touches its own edge (to 4e-15)
+@example(342, 48, 0.0)                      # 106 pieces whose GEOS union loses 11 % of the area
 def test_slabs_tile_the_outline(n, seed, angle):
     shape = Shape([star(n, seed)]).rotated(angle)
     slabs = [s.rings[0] for s in shape.slabs(SCALE)]
@@ -113,7 +114,12 @@ def test_slabs_tile_the_outline(n, seed, angle):
     # crosses itself (lobes of opposite orientation) would not match (buffer(0) can drop lobes)
     assert all(abs(shapely.make_valid(p).area - signed_area(s)) < 1e-9 * outline.area for p, s in zip(pieces, slabs))
     assert abs(sum(p.area for p in pieces) - outline.area) < 1e-9 * outline.area
-    assert shapely.unary_union(pieces).symmetric_difference(outline).area < 1e-9 * outline.area
+    # inside the outline and pairwise disjoint, with the outline's area: a tiling (GEOS's
+    # unary_union of ~100 pieces sharing cut edges can lose area, so no union here)
+    assert all(p.difference(outline).area < 1e-9 * outline.area for p in pieces)
+    left, right = shapely.STRtree(pieces).query(pieces, predicate="intersects")
+    overlap = sum(pieces[i].intersection(pieces[j]).area for i, j in zip(left, right) if i < j)
+    assert overlap < 1e-9 * outline.area
 
 
 def test_pocket_is_a_hole_of_the_nfp():

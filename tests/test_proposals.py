@@ -10,7 +10,10 @@ from hybridnest.verify import layout_problems
 from hybridnest.search.config import SearchConfig
 from hybridnest.layout import bounding_box, layout_cost
 from hybridnest.construct import construct
-from hybridnest.search.proposals import RotationProposal, ruin_and_recreate
+from hybridnest.forbidden import best_placement
+from hybridnest.layout import copy_boxes
+from hybridnest.verify import placement_problem
+from hybridnest.search.proposals import RotationProposal, move_window, relocate, ruin_and_recreate
 
 from conftest import EXAMPLES
 
@@ -61,13 +64,13 @@ def test_final_phase_starts_every_episode_from_the_best(monkeypatch, final_share
     import hybridnest.search.driver as driver
 
     inst = load_instance(EXAMPLES / "pcb4.json")
-    cfg = SearchConfig(final_share=final_share, elite_rate=0.0, episode_moves=5, compress_share=0.0)
+    cfg = SearchConfig(final_share=final_share, elite_rate=0.0, episode_patience=5, compress_share=0.0)
     warm = construct(inst, NFPCache(inst), RotationProposal(inst, cfg).draw, np.random.default_rng(1))
     built = []
     real = driver.construct
     monkeypatch.setattr(driver, "construct", lambda *a: built.append(1) or real(*a))
     res = driver.run_worker(inst, seed=0, worker=0, budget_s=None, moves=60, cfg=cfg, warm=warm)
-    assert res.episodes >= 10
+    assert res.episodes >= 5   # each ends after 5 moves without a new best
     assert bool(built) == constructs   # elite_rate 0: only the final phase keeps episodes on the best
     assert res.occupancy >= inst.total_area / layout_cost(inst, warm) * (1 - 1e-12)
 
@@ -126,3 +129,33 @@ def test_lattice_rows_of_many_copies():
     assert not layout_problems(inst, best) and inst.total_area / layout_cost(inst, best) > 0.88
     greedy = construct(inst, NFPCache(inst), rotations.draw, np.random.default_rng(0))
     assert inst.total_area / layout_cost(inst, greedy) < 0.8
+
+
+def test_windowed_moves_place_within_their_window_and_match_the_exact_move_when_it_covers_all():
+    l_board = [[0, 0], [9, 0], [9, 4], [4, 4], [4, 7], [0, 7]]
+    inst = load_instance({"spacing": 1.0, "items": [{"outline": l_board, "quantity": 30},
+                                                  {"outline": [[0, 0], [5, 0], [5, 5], [0, 5]], "quantity": 20}]})
+    cfg = SearchConfig()
+    cache, rotations, rng = NFPCache(inst), RotationProposal(inst, cfg), np.random.default_rng(4)
+    layout = construct(inst, cache, rotations.draw, rng)
+    boxes = copy_boxes(inst, layout)
+    for c in range(0, 50, 7):
+        rot = rotations.draw(inst.copies[c], float(layout.rotation[c]), rng)
+        window = move_window(inst, boxes, c, rot, cfg, rng)
+        assert window is not None   # 50 copies > window_above
+        p = best_placement(inst, cache, layout, c, rot, rng, window=window)
+        if p is not None:
+            assert (p.translation >= window[:2] - 1e-9).all() and (p.translation <= window[2:] + 1e-9).all()
+            assert placement_problem(inst, layout, c, rot, p.translation) is None
+        everywhere = np.array([-1e3, -1e3, 1e3, 1e3])
+        exact = best_placement(inst, cache, layout, c, rot, np.random.default_rng(0))
+        wide = best_placement(inst, cache, layout, c, rot, np.random.default_rng(0), window=everywhere)
+        assert abs(wide.cost - exact.cost) <= 1e-9 * exact.cost
+    cost = layout_cost(inst, layout)
+    for _ in range(30):
+        step = relocate(inst, cache, rotations, layout, cost, cfg, rng) or \
+            ruin_and_recreate(inst, cache, rotations, layout, cost, cfg, rng)
+        if step is not None:
+            layout, cost = step
+            assert layout_problems(inst, layout) == []
+            assert abs(cost - layout_cost(inst, layout)) <= 1e-9 * cost

@@ -119,3 +119,18 @@ def test_only_axes_that_make_the_panel_cheaper_are_shrunk():
     assert shrinkable_axes(tall, box) == [0]
     assert compress(padded, cache, rotations, layout, layout_cost(padded, layout), 0.01, rng,
                     lambda: False) == (None, 0)
+
+
+def test_overlaps_read_only_pairs_whose_boxes_meet_and_match_every_pair():
+    # a pile of 30 copies: the pruned depth matrix equals the one over all pairs
+    inst, cache, rotations, rng, feasible = constructed(
+        {"spacing": 0.5, "items": [{"outline": star(14, 5).tolist(), "quantity": 18},
+                                   {"outline": star(9, 6).tolist(), "quantity": 12}]}, 2)
+    piled = feasible.copy()
+    piled.translation = feasible.translation * 0.6
+    ov = Overlaps(inst, cache, piled)
+    full = np.zeros_like(ov.depth)
+    for c in range(len(inst.copies)):
+        full[c] = ov.depths(ov.target(c, float(piled.rotation[c])), piled.translation[c][None])[0]
+    assert ov.total() > 0
+    np.testing.assert_allclose(ov.depth, np.maximum(full, full.T), rtol=1e-9, atol=1e-12)

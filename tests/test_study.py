@@ -28,7 +28,7 @@ def test_sqlite_study_writes_a_usable_config(tmp_path):
     assert p.returncode == 0, err
     assert (tmp_path / "best.db").exists() and "best trial" in out
     cfg = SearchConfig.from_dict(json.loads((tmp_path / "best.json").read_text()))
-    assert 40 <= cfg.episode_moves <= 400
+    assert 40 <= cfg.episode_patience <= 400
     # the written file is a --config for solve
     s = subprocess.run([sys.executable, "-m", "hybridnest", "solve", str(EXAMPLES / "rot90.json"), "--moves", "20",
                         "--workers", "1", "--config", str(tmp_path / "best.json"), "--out", str(tmp_path / "s.json"),

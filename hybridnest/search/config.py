@@ -7,7 +7,7 @@ from dataclasses import asdict, dataclass, fields
 
 @dataclass
 class SearchConfig:
-    episode_moves: int = 150        # moves per learning-to-improve episode
+    episode_patience: int = 150     # a learning-to-improve episode ends after this many moves without a new best
     elite_fraction: float = 0.001   # the seed: best 0.1 % of the layouts seen ...
     elite_min: int = 8              # ... but never fewer than this
     elite_rate: float = 0.3         # the seed: 30 % of episode starts resample the elite buffer
@@ -18,6 +18,8 @@ class SearchConfig:
     boundary_pick: float = 0.6      # share of moves that pick a copy on the bounding box's edge
     ruin_rate: float = 0.2          # share of moves that lift and reinsert 2..ruin_max copies
     ruin_max: int = 3
+    window_above: int = 40          # on kits of more copies, moves read only the NFPs near where they place ...
+    window_size: float = 3.0        # ... within this many typical copy extents of an anchor copy, each way
     side_ruin: float = 0.0          # share of ruins that lift every copy touching one side of the box
     compress_share: float = 0.5     # share of the time spent shrinking episodes' boxes and separating overlaps
     compress_ratio: float = 0.005   # the largest slice taken out, x the box (hybridnest/search/driver.py)

@@ -1,7 +1,9 @@
 """One search worker: population search by learning-to-improve episodes (DESIGN §6).
 
 Each episode starts from the elite buffer (the seed: 30 % of starts) or from a random
-constructive layout, then applies relocate and ruin-and-recreate moves, accepting those that do
+constructive layout, and runs until `episode_patience` moves in a row found no better layout
+(fixed-length episodes restarted deep layouts of many copies from scratch every few hundred
+moves; benchmarks/README.md). It applies relocate and ruin-and-recreate moves, accepting those that do
 not raise the panel cost, and compressions (hybridnest/search/separator.py: shrink the box, resolve the
 overlaps) for a share of the time, kept when they succeed: a memetic mix, relocation explores
 structures and compression tightens each episode's. With a policy (`SearchConfig.policy`),
@@ -70,6 +72,7 @@ class Episode:
     best_cost: float
     best_layout: Layout
     moves: int = 0
+    stale: int = 0               # moves since its best improved
     unshrinkable: float = -1.0   # the cost at which compression found nothing to do
     start: str = "elite"         # where it started: "elite", "lattice" or "construct"
 
@@ -176,7 +179,7 @@ def run_worker(inst: Instance, seed: int, worker: int, budget_s: float | None, m
     episodes: list[Episode | None] = [None] * (cfg.policy_episodes if proposer else 1)
     while not out_of_budget():
         for e, ep in enumerate(episodes):
-            if ep is None or ep.moves >= cfg.episode_moves:
+            if ep is None or ep.stale >= cfg.episode_patience:
                 if ep is not None:
                     res.episodes += 1
                     elite.add(total / ep.best_cost, ep.best_layout)
@@ -191,7 +194,7 @@ def run_worker(inst: Instance, seed: int, worker: int, budget_s: float | None, m
             if chosen:
                 eps = [episodes[e] for e in chosen]
                 proposals = dict(zip(chosen, proposer.propose(
-                    cache, [ep.layout for ep in eps], [ep.moves / cfg.episode_moves for ep in eps],
+                    cache, [ep.layout for ep in eps], [min(ep.moves / cfg.episode_patience, 1.0) for ep in eps],
                     [total / ep.best_cost for ep in eps], rng)))
         for e, ep in enumerate(episodes):
             if out_of_budget():
@@ -216,6 +219,7 @@ def run_worker(inst: Instance, seed: int, worker: int, budget_s: float | None, m
                 name, step = move.__name__, move(inst, cache, rotations, ep.layout, ep.cost, cfg, rng)
             res.moves += max(made, 1)   # a compression counts every copy move it made
             ep.moves += 1
+            ep.stale += 1
             if step is not None:
                 ep.layout, ep.cost = step
                 if DEBUG_CHECKS:
@@ -224,6 +228,7 @@ def run_worker(inst: Instance, seed: int, worker: int, budget_s: float | None, m
                     assert abs(ep.cost - layout_cost(inst, ep.layout)) <= 1e-9 * ep.cost, "stale panel cost"
                 if ep.cost < ep.best_cost * (1 - 1e-12):
                     ep.best_cost, ep.best_layout = ep.cost, ep.layout
+                    ep.stale = 0
             if total / ep.best_cost > res.occupancy * (1 + 1e-12):
                 res.occupancy, res.layout = total / ep.best_cost, ep.best_layout.copy()
                 res.time_to_best_s = time.perf_counter() - t0

@@ -16,7 +16,7 @@ from hybridnest.construct import insert_copies
 from hybridnest.forbidden import best_placement
 from hybridnest.geometry import min_area_rect_angle
 from hybridnest.instance import Instance
-from hybridnest.layout import Layout, copy_boxes
+from hybridnest.layout import Layout, copy_boxes, rotated_box
 from hybridnest.nfp_cache import NFPCache
 
 from .config import SearchConfig
@@ -99,6 +99,25 @@ def pick_copy(inst: Instance, layout: Layout, cfg: SearchConfig, rng: np.random.
     return int(rng.integers(n))
 
 
+def move_window(inst: Instance, boxes: np.ndarray, c: int, rot: float, cfg: SearchConfig,
+                rng: np.random.Generator, around: np.ndarray | None = None) -> np.ndarray | None:
+    """Where a move on a kit of more than `window_above` copies may put copy c at rotation `rot`:
+    the translations that keep its box centre within `window_size` typical copy extents of the
+    centre of `around`'s boxes (default: itself half the time, a random copy the rest), so the
+    move reads the NFPs of its neighbourhood only (forbidden.forbidden_boundary). None on
+    smaller kits: the whole boundary, exact."""
+    if len(boxes) <= cfg.window_above:
+        return None
+    if around is None:
+        around = [c if rng.random() < 0.5 else int(rng.integers(len(boxes)))]
+    lo, hi = boxes[around, :2].min(axis=0), boxes[around, 2:].max(axis=0)
+    own = rotated_box(inst, inst.copies[c], rot)
+    size = boxes[:, 2:] - boxes[:, :2]
+    half = cfg.window_size * max(float(np.median(size.max(axis=1))), float((own[2:] - own[:2]).max()))
+    mid = (own[:2] + own[2:]) / 2
+    return np.concatenate([(lo + hi) / 2 - (hi - lo) / 2 - half - mid, (lo + hi) / 2 + (hi - lo) / 2 + half - mid])
+
+
 def not_worse(new_cost: float, cost: float) -> bool:
     """The acceptance of every improving move: equal costs count (plateaus are walked)."""
     return new_cost <= cost * (1 + 1e-12)
@@ -107,9 +126,10 @@ def not_worse(new_cost: float, cost: float) -> bool:
 def relocate(inst: Instance, cache: NFPCache, rotations: RotationProposal, layout: Layout,
              cost: float, cfg: SearchConfig, rng: np.random.Generator) -> tuple[Layout, float] | None:
     """One move; returns the new layout and its panel cost when it is not worse, else None."""
-    c = pick_copy(inst, layout, cfg, rng)
+    boxes = copy_boxes(inst, layout)
+    c = pick_copy(inst, layout, cfg, rng, boxes)
     rot = rotations.draw(inst.copies[c], float(layout.rotation[c]), rng)
-    p = best_placement(inst, cache, layout, c, rot, rng)
+    p = best_placement(inst, cache, layout, c, rot, rng, window=move_window(inst, boxes, c, rot, cfg, rng))
     if p is None or not not_worse(p.cost, cost):
         return None
     return layout.moved(c, rot, p.translation), p.cost
@@ -138,7 +158,9 @@ def ruin_and_recreate(inst: Instance, cache: NFPCache, rotations: RotationPropos
     out = layout.copy()
     present = np.ones(n, bool)
     present[lifted] = False
-    new_cost = insert_copies(inst, cache, rotations.draw, out, rng.permutation(lifted), present, rng, 1, True)
+    window = (lambda c, rot: move_window(inst, b, c, rot, cfg, rng, lifted)) if n > cfg.window_above else None
+    new_cost = insert_copies(inst, cache, rotations.draw, out, rng.permutation(lifted), present, rng, 1, True,
+                             window=window)
     if new_cost is None or not not_worse(new_cost, cost):
         return None
     return out, new_cost

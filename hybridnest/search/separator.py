@@ -47,19 +47,21 @@ LARGE_SHARE = 0.75      # large copies: the biggest ones holding this share of t
 
 
 @numba.njit(cache=True)
-def _depths(points, edges, first, boxes):
-    """(m, K) penetration depths of `points` into K no-fit polygons: the edges of polygon k are
-    edges[first[k]:first[k + 1]] (x0, y0, x1, y1; even-odd rings), its box boxes[k]."""
-    m, K = points.shape[0], first.shape[0] - 1
+def _depths(points, edges, first, group, shift, boxes):
+    """(m, K) penetration depths of `points` into K no-fit polygons. Polygon k is the one of its
+    group, group[k], translated by shift[k]: the edges of group g are edges[first[g]:first[g + 1]]
+    (x0, y0, x1, y1; even-odd rings); boxes[k] is polygon k's box, translated."""
+    m, K = points.shape[0], group.shape[0]
     out = np.zeros((m, K))
     for p in range(m):
-        px, py = points[p, 0], points[p, 1]
         for k in range(K):
-            if px <= boxes[k, 0] or px >= boxes[k, 2] or py <= boxes[k, 1] or py >= boxes[k, 3]:
+            if (points[p, 0] <= boxes[k, 0] or points[p, 0] >= boxes[k, 2]
+                    or points[p, 1] <= boxes[k, 1] or points[p, 1] >= boxes[k, 3]):
                 continue
+            px, py = points[p, 0] - shift[k, 0], points[p, 1] - shift[k, 1]
             inside = False
             best = np.inf
-            for e in range(first[k], first[k + 1]):
+            for e in range(first[group[k]], first[group[k] + 1]):
                 ax, ay, bx, by = edges[e, 0], edges[e, 1], edges[e, 2], edges[e, 3]
                 if (ay > py) != (by > py) and ax + (py - ay) * (bx - ax) / (by - ay) > px:
                     inside = not inside
@@ -80,31 +82,42 @@ class Overlaps:
         n = len(inst.copies)
         self.depth = np.zeros((n, n))
         self.weight = np.ones((n, n))
+        # only pairs whose grown boxes meet can overlap; each pair once (depths are symmetric:
+        # NFP(B, A) = -NFP(A, B))
+        boxes = copy_boxes(inst, layout)
+        reach = inst.spacing + 2 * COLLISION_MARGIN * inst.length_scale
+        meet = ((boxes[:, None, :2] < boxes[None, :, 2:] + reach).all(axis=2)
+                & (boxes[None, :, :2] < boxes[:, None, 2:] + reach).all(axis=2))
         for c in range(n):
-            here = layout.translation[c][None]
-            self.depth[c] = self.depths(self.target(c, float(layout.rotation[c])), here)[0]
+            cols = np.flatnonzero(meet[c, c + 1:]) + c + 1
+            if len(cols):
+                here = layout.translation[c][None]
+                self.depth[c, cols] = self.depths(self.target(c, float(layout.rotation[c]), cols), here)[0, cols]
         self.depth = np.maximum(self.depth, self.depth.T)
 
-    def target(self, c: int, rot: float) -> tuple:
-        """The no-fit polygons of copy c at rotation `rot` against every other copy, packed for
-        `depths` (built once per pose search, evaluated many times)."""
-        copies, lay = self.inst.copies, self.layout
-        cols = [j for j in range(len(copies)) if j != c]
-        if not cols:
+    def target(self, c: int, rot: float, cols: np.ndarray | None = None) -> tuple | None:
+        """The no-fit polygons of copy c at rotation `rot` against the copies `cols` (default:
+        every other), packed for `depths` (built once per pose search, evaluated many times).
+        Copies of one item at one rotation share their NFP, looked up once."""
+        copies, lay = self.inst.copies_array, self.layout
+        if cols is None:
+            cols = np.delete(np.arange(len(copies)), c)
+        if not len(cols):
             return None
-        nfps = [self.cache.oriented(copies[j], float(lay.rotation[j]), copies[c], rot) for j in cols]
-        shift = np.tile(lay.translation[cols], 2)   # (x, y, x, y) per other copy
-        counts = [len(n.edges) for n in nfps]
-        edges = np.vstack([n.edges for n in nfps]) + np.repeat(shift, counts, axis=0)
-        first = np.concatenate([[0], np.cumsum(counts)]).astype(np.int64)
-        return edges, first, np.array([n.box for n in nfps]) + shift, cols
+        item = copies[cols]
+        keys, group = np.unique(np.stack([item, lay.rotation[cols]]), axis=1, return_inverse=True)
+        nfps = [self.cache.oriented(int(k), float(r), int(copies[c]), rot) for k, r in keys.T]
+        first = np.concatenate([[0], np.cumsum([len(n.edges) for n in nfps])]).astype(np.int64)
+        shift = lay.translation[cols]
+        boxes = np.array([n.box for n in nfps])[group] + np.tile(shift, 2)
+        return np.vstack([n.edges for n in nfps]), first, group.astype(np.int64).ravel(), shift, boxes, cols
 
     def depths(self, target: tuple | None, points: np.ndarray) -> np.ndarray:
-        """(m, n) depths of the target's copy at `points` into every other copy (0 for itself)."""
+        """(m, n) depths of the target's copy at `points` into the target's copies (0 elsewhere)."""
         out = np.zeros((len(points), len(self.inst.copies)))
         if target is not None:
-            edges, first, boxes, cols = target
-            out[:, cols] = _depths(np.ascontiguousarray(points, dtype=float), edges, first, boxes)
+            *packed, cols = target
+            out[:, cols] = _depths(np.ascontiguousarray(points, dtype=float), *packed)
         return np.where(out > self.touching, out, 0.0)
 
     def total(self) -> float:

@@ -27,7 +27,7 @@ def suggest(trial: optuna.Trial, base: SearchConfig) -> SearchConfig:
     """The search space around `base` (its policy, if any, stays)."""
     cfg = replace(
         base,
-        episode_moves=trial.suggest_int("episode_moves", 40, 400, log=True),
+        episode_patience=trial.suggest_int("episode_patience", 40, 400, log=True),
         elite_min=trial.suggest_int("elite_min", 2, 32, log=True),
         elite_fraction=trial.suggest_float("elite_fraction", 1e-4, 1e-2, log=True),
         elite_rate=trial.suggest_float("elite_rate", 0.0, 0.9),
