@@ -415,7 +415,7 @@ def build_parser() -> argparse.ArgumentParser:
     st.add_argument("--seed", type=int, default=0)
     st.add_argument("--out", default="study.json", help="the best configuration (for solve --config)")
     st.set_defaults(run=_cmd_study)
-    im = sub.add_parser("import", help="board outlines from DXF, SVG, GeoJSON or WKT into a kit")
+    im = sub.add_parser("import", help="board outlines from DXF, SVG, GeoJSON, WKT or KiCad .kicad_pcb into a kit")
     im.add_argument("files", nargs="+")
     im.add_argument("-o", "--out", required=True, help="the kit (instance JSON)")
     im.add_argument("--quantity", type=int, default=1, help="copies of every board")

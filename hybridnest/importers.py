@@ -1,4 +1,5 @@
-"""Board outlines from CAD files: DXF, SVG, GeoJSON and WKT (panelization).
+"""Board outlines from CAD files: DXF, SVG, GeoJSON, WKT and KiCad boards (panelization; the
+KiCad reader is hybridnest/kicad.py).
 
 Every source becomes closed loops in millimetres. The loop of largest area is a board's outline
 and the loops inside it are its holes; loops outside every outline are further boards, which
@@ -215,8 +216,12 @@ def import_file(path: str | Path, tolerance: float = DEFAULT_TOLERANCE, split: b
         loops = svg_loops(path, tolerance)
     elif ext in (".geojson", ".json", ".wkt", ".txt"):
         loops = shapely_loops(path)
+    elif ext == ".kicad_pcb":
+        from .kicad import kicad_loops
+
+        loops = kicad_loops(path, tolerance)
     else:
-        raise InputError(f"{path}: unknown format {ext!r} (DXF, SVG, GeoJSON, WKT)")
+        raise InputError(f"{path}: unknown format {ext!r} (DXF, SVG, GeoJSON, WKT, .kicad_pcb)")
     return boards(loops, str(path), split)
 
 
