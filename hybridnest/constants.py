@@ -35,7 +35,7 @@ SLAB_DEGREES = 21.27
 # diameter and grown by the distance the simplification measurably strayed, so they still contain
 # the true outline grown by half the spacing; layouts are verified on the true outlines.
 # (Outlines of the benchmark, <= 200 vertices, are untouched: there simplification did not pay,
-# see benchmarks/README.md.)
+# see benchmarks/README.md at 936b4ce.)
 DENSE_OUTLINE = 200
 DENSE_TOLERANCE = 2e-4
 

@@ -23,7 +23,7 @@ class SearchConfig:
     side_ruin: float = 0.0          # share of ruins that lift every copy touching one side of the box
     compress_share: float = 0.5     # share of the time spent shrinking episodes' boxes and separating overlaps
     compress_ratio: float = 0.005   # the largest slice taken out, x the box (hybridnest/search/driver.py)
-    compress_swap: float = 0.0      # compressions that first swap two large copies (benchmarks/README.md)
+    compress_swap: float = 0.0      # compressions that first swap two large copies (lost on P8 at 0.3)
     keep_rotation: float = 0.35     # rotation proposals: keep, nudge by a few bins, take one of
     nudge_rotation: float = 0.2     # the item's own axes (min-area rectangle), reuse an angle
     aligned_rotation: float = 0.15  # whose NFPs are cached, or draw a fresh one (the rest)

@@ -4,7 +4,7 @@ Each worker advances its episodes in lock-step and needs one forward pass per st
 Served locally, that is one small batch per worker; served here, the requests that arrive
 within GATHER_S of each other become one batch on the best device (a GPU when there is one),
 and the workers keep their cores for geometry. On CPU it does not pay (measured by
-`scripts/bench_inference.py`, part (c): x0.66 moves/s on 2 cores, benchmarks/README.md):
+`scripts/bench_inference.py`, part (c): x0.66 moves/s on 2 cores, benchmarks/README.md at 936b4ce):
 layouts/s peak near batch 16, so SearchConfig.policy_server "auto" turns it on only where a GPU
 exists. Stage 2, when the policy places too, stays in the worker: its NFP tokens are built there.
 """
