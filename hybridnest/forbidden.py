@@ -25,19 +25,20 @@ MAX_CHECKED = 64  # candidates tried, best first, before a move gives up
 
 
 def forbidden_boundary(inst: Instance, cache: NFPCache, layout: Layout, c: int, rot: float,
-                       present: np.ndarray | None = None, window: np.ndarray | None = None) -> list[Ring]:
+                       present: np.ndarray | None = None, window: np.ndarray | None = None,
+                       boxes: np.ndarray | None = None) -> list[Ring]:
     """Rings of ∂F for copy c at rotation `rot`, against the copies flagged in `present`
     (default: all others). With `window` ([x0, y0, x1, y1] of c's translations) the boundary of
     the free translations inside it instead: only the copies whose NFPs reach into the window
     are read, so a move's cost follows its neighbourhood, not the kit; every point of those
-    rings places the copy without overlap (W's own edges included, where no copy touches)."""
+    rings places the copy without overlap (W's own edges included, where no copy touches).
+    `boxes`: the layout's copy boxes, when the caller has them."""
     copies = inst.copies_array
     keep = np.ones(len(copies), bool) if present is None else present.copy()
     keep[c] = False
     if window is not None:
-        reach = cache.reach_boxes(copy_boxes(inst, layout), copies, rotated_box(inst, int(copies[c]), rot),
-                                  int(copies[c]))
-        keep &= (reach[:, :2] < window[2:]).all(axis=1) & (reach[:, 2:] > window[:2]).all(axis=1)
+        boxes = copy_boxes(inst, layout) if boxes is None else boxes
+        keep &= cache.may_reach(boxes, copies, rotated_box(inst, int(copies[c]), rot), int(copies[c]), window)
     others = np.flatnonzero(keep)
     rings: list[Ring] = []
     for j in others:
@@ -104,8 +105,9 @@ def evaluate(inst: Instance, points: np.ndarray, box: np.ndarray, others: np.nda
     return cost, g
 
 
-def others_box(inst: Instance, layout: Layout, c: int, present: np.ndarray | None = None):
-    boxes = copy_boxes(inst, layout)
+def others_box(boxes: np.ndarray, c: int, present: np.ndarray | None = None):
+    """The joint box of the copies other than c flagged in `present` (default: all), None when
+    there are none; `boxes`: the layout's copy boxes."""
     keep = np.ones(len(boxes), bool) if present is None else present.copy()
     keep[c] = False
     if not keep.any():
@@ -117,18 +119,20 @@ def others_box(inst: Instance, layout: Layout, c: int, present: np.ndarray | Non
 def best_placement(inst: Instance, cache: NFPCache, layout: Layout, c: int, rot: float,
                    rng: np.random.Generator, present: np.ndarray | None = None,
                    rings: list[Ring] | None = None, aspect: float | None = None,
-                   window: np.ndarray | None = None) -> Placement | None:
+                   window: np.ndarray | None = None, boxes: np.ndarray | None = None) -> Placement | None:
     """The point of ∂F of least panel cost (ties: nearest the others' centre, then random); None
     when no point of ∂F fits the panel. `aspect`: the cost of `evaluate` aimed at that shape
     (the candidates are then a heuristic: its minimum on an edge can lie between them).
-    `window`: the least-cost free translation within it (`forbidden_boundary`)."""
+    `window`: the least-cost free translation within it (`forbidden_boundary`). `boxes`: the
+    layout's copy boxes, when the caller has them."""
     box = rotated_box(inst, inst.copies[c], rot)
-    others = others_box(inst, layout, c, present)
+    boxes = copy_boxes(inst, layout) if boxes is None else boxes
+    others = others_box(boxes, c, present)
     if others is None:
         cost = float(evaluate(inst, np.zeros((1, 2)), box, None, aspect)[0][0])
         return Placement(np.zeros(2), cost, 0.0) if np.isfinite(cost) else None
     if rings is None:
-        rings = forbidden_boundary(inst, cache, layout, c, rot, present, window)
+        rings = forbidden_boundary(inst, cache, layout, c, rot, present, window, boxes)
     if not rings:
         return None
     pts = _candidates(rings, box, others)

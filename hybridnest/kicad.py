@@ -49,7 +49,7 @@ def _arc_points(start: np.ndarray, mid: np.ndarray, end: np.ndarray, tolerance: 
     ux = ((ax * ax + ay * ay) * (by - cy) + (bx * bx + by * by) * (cy - ay) + (cx * cx + cy * cy) * (ay - by)) / d
     uy = ((ax * ax + ay * ay) * (cx - bx) + (bx * bx + by * by) * (ax - cx) + (cx * cx + cy * cy) * (bx - ax)) / d
     r = math.hypot(ax - ux, ay - uy)
-    a0, am, a1 = (math.atan2(p[1] - uy, p[0] - ux) for p in (start, mid, end))
+    a0, a1 = (math.atan2(p[1] - uy, p[0] - ux) for p in (start, end))
     ccw = (bx - ax) * (cy - ay) - (by - ay) * (cx - ax) > 0    # the turn start -> mid -> end
     sweep = (a1 - a0) % (2 * math.pi) if ccw else -((a0 - a1) % (2 * math.pi))
     if sweep == 0.0:   # start == end: a full circle through mid

@@ -104,12 +104,15 @@ class NFPCache:
             self._oriented.popitem(last=False)
         return hit
 
-    def reach_boxes(self, boxes: np.ndarray, items: np.ndarray, box: np.ndarray, item: int) -> np.ndarray:
-        """Boxes that hold the placed NFPs of copies with outline boxes `boxes` (placed) of
-        `items` for a copy of `item` whose box at translation 0 is `box`, without reading them:
-        the boxes' Minkowski difference, grown by both collision pads."""
+    def may_reach(self, boxes: np.ndarray, items: np.ndarray, box: np.ndarray, item: int,
+                  window: np.ndarray) -> np.ndarray:
+        """Which of the copies with outline boxes `boxes` (placed) of `items` may have a placed
+        NFP reaching into `window` ([x0, y0, x1, y1] of translations; a point: x0 = x1, y0 = y1)
+        for a copy of `item` whose box at translation 0 is `box`, without reading the NFPs: their
+        boxes lie within the boxes' Minkowski difference grown by both collision pads."""
         grow = (self.pad[items] + self.pad[item])[:, None]
-        return np.hstack([boxes[:, :2] - box[2:] - grow, boxes[:, 2:] - box[:2] + grow])
+        lo, hi = boxes[:, :2] - box[2:] - grow, boxes[:, 2:] - box[:2] + grow
+        return (lo < window[2:]).all(axis=1) & (hi > window[:2]).all(axis=1)
 
     def placed(self, a: int, rot_a: float, pos_a: np.ndarray, b: int, rot_b: float) -> list[Ring]:
         """NFP of item a placed at (rot_a, pos_a) for item b moving at rotation rot_b."""

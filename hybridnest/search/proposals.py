@@ -115,7 +115,7 @@ def move_window(inst: Instance, boxes: np.ndarray, c: int, rot: float, cfg: Sear
     size = boxes[:, 2:] - boxes[:, :2]
     half = cfg.window_size * max(float(np.median(size.max(axis=1))), float((own[2:] - own[:2]).max()))
     mid = (own[:2] + own[2:]) / 2
-    return np.concatenate([(lo + hi) / 2 - (hi - lo) / 2 - half - mid, (lo + hi) / 2 + (hi - lo) / 2 + half - mid])
+    return np.concatenate([lo - half - mid, hi + half - mid])
 
 
 def not_worse(new_cost: float, cost: float) -> bool:
@@ -129,7 +129,8 @@ def relocate(inst: Instance, cache: NFPCache, rotations: RotationProposal, layou
     boxes = copy_boxes(inst, layout)
     c = pick_copy(inst, layout, cfg, rng, boxes)
     rot = rotations.draw(inst.copies[c], float(layout.rotation[c]), rng)
-    p = best_placement(inst, cache, layout, c, rot, rng, window=move_window(inst, boxes, c, rot, cfg, rng))
+    p = best_placement(inst, cache, layout, c, rot, rng, window=move_window(inst, boxes, c, rot, cfg, rng),
+                       boxes=boxes)
     if p is None or not not_worse(p.cost, cost):
         return None
     return layout.moved(c, rot, p.translation), p.cost
@@ -158,9 +159,8 @@ def ruin_and_recreate(inst: Instance, cache: NFPCache, rotations: RotationPropos
     out = layout.copy()
     present = np.ones(n, bool)
     present[lifted] = False
-    window = (lambda c, rot: move_window(inst, b, c, rot, cfg, rng, lifted)) if n > cfg.window_above else None
     new_cost = insert_copies(inst, cache, rotations.draw, out, rng.permutation(lifted), present, rng, 1, True,
-                             window=window)
+                             window=lambda c, rot: move_window(inst, b, c, rot, cfg, rng, lifted))
     if new_cost is None or not not_worse(new_cost, cost):
         return None
     return out, new_cost

@@ -82,17 +82,16 @@ class Overlaps:
         n = len(inst.copies)
         self.depth = np.zeros((n, n))
         self.weight = np.ones((n, n))
-        # only pairs whose grown boxes meet can overlap; each pair once (depths are symmetric:
-        # NFP(B, A) = -NFP(A, B))
-        boxes = copy_boxes(inst, layout)
-        reach = inst.spacing + 2 * COLLISION_MARGIN * inst.length_scale
-        meet = ((boxes[:, None, :2] < boxes[None, :, 2:] + reach).all(axis=2)
-                & (boxes[None, :, :2] < boxes[:, None, 2:] + reach).all(axis=2))
-        for c in range(n):
-            cols = np.flatnonzero(meet[c, c + 1:]) + c + 1
+        # only pairs whose NFP can hold the copy's reference point can overlap; each pair once
+        # (depths are symmetric: NFP(B, A) = -NFP(A, B))
+        boxes, copies = copy_boxes(inst, layout), inst.copies_array
+        for c in range(n - 1):
+            rot, here = float(layout.rotation[c]), layout.translation[c]
+            cols = np.arange(c + 1, n)
+            cols = cols[cache.may_reach(boxes[cols], copies[cols], rotated_box(inst, int(copies[c]), rot),
+                                        int(copies[c]), np.tile(here, 2))]
             if len(cols):
-                here = layout.translation[c][None]
-                self.depth[c, cols] = self.depths(self.target(c, float(layout.rotation[c]), cols), here)[0, cols]
+                self.depth[c, cols] = self.depths(self.target(c, rot, cols), here[None])[0, cols]
         self.depth = np.maximum(self.depth, self.depth.T)
 
     def target(self, c: int, rot: float, cols: np.ndarray | None = None) -> tuple | None:

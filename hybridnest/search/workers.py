@@ -82,8 +82,9 @@ def worker_main(inst: Instance, seed: int, worker: int, ends_at: float | None, m
     """One worker, searching until the wall-clock time `ends_at` (time.time(); None: `moves`
     decides), so the time it took to start counts against the budget. It stops early by what
     handing out its best layout takes (turned, verified and written: measured on its anytime
-    offers), so that the parent's last steps fit the budget too. In a child process (no `stop` given) SIGINT ends it gracefully; in the calling
-    process the caller owns the signals and sets `stop`."""
+    offers), so that the parent's last steps fit the budget too. In a child process (no `stop`
+    given) SIGINT ends it gracefully; in the calling process the caller owns the signals and
+    sets `stop`."""
     budget_s = None if ends_at is None else max(0.0, ends_at - time.time())
     if stop is None:
         stop = threading.Event()
