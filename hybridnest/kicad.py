@@ -163,7 +163,10 @@ def kicad_loops(path: Path, tolerance: float) -> list[Ring]:
     for node, at in graphics:
         if not _on_edge(node):
             continue
-        pts, is_closed = _shape(node, tolerance, where)
+        try:
+            pts, is_closed = _shape(node, tolerance, where)
+        except (ValueError, TypeError, IndexError) as e:   # a number that is not one, points missing
+            raise InputError(f"{where}: a malformed {_head(node)}: {e}") from None
         pts = _placed(pts, at)
         if len(pts) >= 2:
             (closed if is_closed else pieces).append(pts)

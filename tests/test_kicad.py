@@ -82,7 +82,14 @@ def test_errors_are_one_line_with_exit_2(tmp_path):
     broken = write(tmp_path / "broken.kicad_pcb", '(gr_line (start 0 0) (end 10 0)')
     with pytest.raises(InputError, match="cannot read the KiCad board"):
         import_kit([broken])
-    for path in (silk_only, open_edge, str(dxf_text), broken):
+    short_curve = write(tmp_path / "curve.kicad_pcb",
+                        '(gr_curve (pts (xy 0 0) (xy 5 5)) (layer "Edge.Cuts") (width 0.1))')
+    bad_number = write(tmp_path / "number.kicad_pcb",
+                       '(gr_line (start 0 zero) (end 10 0) (layer "Edge.Cuts") (width 0.1))')
+    for malformed in (short_curve, bad_number):
+        with pytest.raises(InputError, match="a malformed gr_"):
+            import_kit([malformed])
+    for path in (silk_only, open_edge, str(dxf_text), broken, short_curve, bad_number):
         p = subprocess.run([sys.executable, "-m", "hybridnest", "import", path, "-o", str(tmp_path / "k.json")],
                            capture_output=True, text=True, cwd=tmp_path)
         assert p.returncode == 2 and p.stderr.startswith("hybridnest: error:") and p.stderr.count("\n") == 1
