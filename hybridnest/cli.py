@@ -170,7 +170,19 @@ def _cmd_solve(args) -> int:
 def _cmd_verify(args) -> int:
     from .solution import check_solution_file
 
-    sol, problems = check_solution_file(_instance(args), args.solution)
+    inst = _instance(args)
+    if Path(args.solution).suffix.lower() == ".kicad_pcb":  # a KiCad panel of the placed boards (KiKit's)
+        from .errors import SolutionMismatch
+        from .fit import fit_solution
+        from .importers import import_file
+
+        try:
+            sol = fit_solution(inst, import_file(args.solution, split=True), args.solution)
+            problems = [f"{args.solution}: {p}" for p in sol.problems()]
+        except SolutionMismatch as e:
+            sol, problems = None, [str(e)]
+    else:
+        sol, problems = check_solution_file(inst, args.solution)
     for p in problems:
         print(p)
     if problems:
@@ -376,7 +388,7 @@ def build_parser() -> argparse.ArgumentParser:
     s.set_defaults(run=_cmd_solve)
     v = sub.add_parser("verify", help="check a solution independently (exit 1 when invalid)")
     v.add_argument("instance")
-    v.add_argument("solution")
+    v.add_argument("solution", help="a solution JSON, or a KiCad panel of the placed boards (.kicad_pcb, e.g. from KiKit)")
     v.add_argument("--strip-height", type=float, default=None, help="the strip height the solve used")
     v.set_defaults(run=_cmd_verify)
     bn = sub.add_parser("bench", help="run solvers on kits x seeds, verify, tabulate (resumable)")
