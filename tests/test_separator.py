@@ -13,7 +13,7 @@ from hybridnest.nfp_cache import NFPCache
 from hybridnest.verify import layout_problems
 from hybridnest.search.config import SearchConfig
 from hybridnest.search.proposals import RotationProposal
-from hybridnest.search.separator import Overlaps, _swap_large, compress, separate, shrinkable_axes
+from hybridnest.search.separator import Overlaps, compress, separate, shrinkable_axes, swap_large
 
 from conftest import EXAMPLES, star
 
@@ -81,7 +81,7 @@ def test_swap_moves_two_large_copies_of_different_items_centre_for_centre():
     boxes = copy_boxes(inst, layout)
     centre = (boxes[:, :2] + boxes[:, 2:]) / 2
     out = layout.copy()
-    _swap_large(inst, out, boxes, rng)
+    swap_large(inst, out, boxes, rng)
     moved = np.flatnonzero((out.translation != layout.translation).any(axis=1))
     assert len(moved) == 2 and inst.copies[moved[0]] != inst.copies[moved[1]]
     after = copy_boxes(inst, out)

@@ -24,6 +24,7 @@ class SearchConfig:
     compress_share: float = 0.5     # share of the time spent shrinking episodes' boxes and separating overlaps
     compress_ratio: float = 0.005   # the largest slice taken out, x the box (hybridnest/search/driver.py)
     compress_swap: float = 0.0      # compressions that first swap two large copies (lost on P8 at 0.3)
+    strip_rounds: int = 30          # strip mode's separator: rounds without progress per strike (search/strip.py)
     keep_rotation: float = 0.35     # rotation proposals: keep, nudge by a few bins, take one of
     nudge_rotation: float = 0.2     # the item's own axes (min-area rectangle), reuse an angle
     aligned_rotation: float = 0.15  # whose NFPs are cached, or draw a fresh one (the rest)

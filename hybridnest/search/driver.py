@@ -33,6 +33,7 @@ from .config import SearchConfig
 from .elite_buffer import EliteBuffer
 from .proposals import RotationProposal, not_worse, relocate, ruin_and_recreate
 from .separator import compress
+from .strip import StripExplorer, explore_strip
 
 COMPRESS_RANGE = 20.0   # compression slices are log-uniform in [compress_ratio / 20, compress_ratio]
 STEP_WEIGHT = 0.2       # a worker expects its next step to take the running mean of its steps' times
@@ -75,6 +76,7 @@ class Episode:
     stale: int = 0               # moves since its best improved
     unshrinkable: float = -1.0   # the cost at which compression found nothing to do
     start: str = "elite"         # where it started: "elite", "lattice" or "construct"
+    strip: StripExplorer | None = None   # strip mode's compression trajectory
 
 
 def run_worker(inst: Instance, seed: int, worker: int, budget_s: float | None, moves: int | None,
@@ -175,6 +177,9 @@ def run_worker(inst: Instance, seed: int, worker: int, budget_s: float | None, m
             return spent["moves"] < cfg.compress_share * res.moves
         return spent["s"] < cfg.compress_share * (time.perf_counter() - t0)
 
+    # strip mode's episodes follow one exploration trajectory each (hybridnest/search/strip.py):
+    # its attempts are slow, so the relocations in between do not use up the episode's patience
+    strip_mode = inst.panel.height is not None and cfg.compress_share > 0
     # the episodes advance in lock-step so the policy serves them with one forward pass
     episodes: list[Episode | None] = [None] * (cfg.policy_episodes if proposer else 1)
     while not out_of_budget():
@@ -205,11 +210,15 @@ def run_worker(inst: Instance, seed: int, worker: int, budget_s: float | None, m
             if e in proposals:
                 name, step = "policy", policy_step(ep, proposals[e])
             elif wants_compression(ep):
-                # sparrow's exploration on the episode's layout: shrink its box, separate
                 name, started = "compress", time.perf_counter()
-                ratio = cfg.compress_ratio * COMPRESS_RANGE ** -rng.random()
-                step, made = compress(inst, cache, rotations, ep.layout, ep.cost, ratio, rng, out_of_budget,
-                                      cfg.compress_swap)
+                if inst.panel.height is not None:   # strip mode: one exploration trajectory per episode
+                    if ep.strip is None or ep.cost < ep.strip.cost * (1 - 1e-12):
+                        ep.strip = StripExplorer.starting(inst, ep.layout, ep.cost)
+                    step, made = explore_strip(inst, cache, rotations, ep.strip, rng, out_of_budget, cfg.strip_rounds)
+                else:   # shrink the episode's box by a slice, separate
+                    ratio = cfg.compress_ratio * COMPRESS_RANGE ** -rng.random()
+                    step, made = compress(inst, cache, rotations, ep.layout, ep.cost, ratio, rng, out_of_budget,
+                                          cfg.compress_swap)
                 spent["s"] += time.perf_counter() - started
                 spent["moves"] += made
                 if made == 0:
@@ -219,7 +228,8 @@ def run_worker(inst: Instance, seed: int, worker: int, budget_s: float | None, m
                 name, step = move.__name__, move(inst, cache, rotations, ep.layout, ep.cost, cfg, rng)
             res.moves += max(made, 1)   # a compression counts every copy move it made
             ep.moves += 1
-            ep.stale += 1
+            if name == "compress" or not strip_mode:   # in strip mode patience counts exploration attempts
+                ep.stale += 1
             if step is not None:
                 ep.layout, ep.cost = step
                 if DEBUG_CHECKS:

@@ -185,6 +185,17 @@ def separate(inst: Instance, cache: NFPCache, rotations: RotationProposal, layou
     """Push every copy inside `box` (turning one that spans it), then move colliding copies
     inside it until none collide (the layout) or the strikes run out (None, also when a copy
     fits the box at no rotation tried); also returns the number of copy moves made."""
+    least, overlap, moves = least_overlap(inst, cache, rotations, layout, box, rng, should_stop)
+    return (least if overlap <= 0 else None), moves
+
+
+def least_overlap(inst: Instance, cache: NFPCache, rotations: RotationProposal, layout: Layout,
+                  box: np.ndarray, rng: np.random.Generator, should_stop: Callable[[], bool],
+                  rounds: int = SEPARATE_ROUNDS) -> tuple[Layout | None, float, int]:
+    """`separate`'s search, which also hands back its failures: (the layout of least total
+    overlap found inside `box`, that overlap (0: separated), copy moves made); the layout is
+    None when a copy fits the box at no rotation tried. A strike ends after `rounds` rounds
+    without progress."""
     layout = layout.copy()
     for c in range(len(inst.copies)):
         rot = current = float(layout.rotation[c])
@@ -199,7 +210,7 @@ def separate(inst: Instance, cache: NFPCache, rotations: RotationProposal, layou
                 if span is not None:
                     break
         if span is None:
-            return None, 0
+            return None, np.inf, 0
         layout.rotation[c] = rot
         layout.translation[c] = np.clip(layout.translation[c], span[:2], span[2:])
     ov = Overlaps(inst, cache, layout)
@@ -207,11 +218,11 @@ def separate(inst: Instance, cache: NFPCache, rotations: RotationProposal, layou
     moves = 0
     for _ in range(SEPARATE_STRIKES):
         stale = 0
-        while stale < SEPARATE_ROUNDS:
+        while stale < rounds:
             if best_total <= 0:
-                return best, moves
+                return best, 0.0, moves
             if should_stop():
-                return None, moves
+                return best, best_total, moves
             for c in rng.permutation(ov.colliding()):
                 if not (ov.depth[c] > 0).any():   # freed by an earlier move of this round
                     continue
@@ -233,7 +244,7 @@ def separate(inst: Instance, cache: NFPCache, rotations: RotationProposal, layou
                 stale += 1
         # the next strike starts from the least overlap, weights kept
         ov.layout, ov.depth = best.copy(), best_depth.copy()
-    return (best, moves) if best_total <= 0 else (None, moves)
+    return best, max(best_total, 0.0), moves
 
 
 def shrinkable_axes(inst: Instance, box: np.ndarray) -> list[int]:
@@ -247,7 +258,7 @@ def shrinkable_axes(inst: Instance, box: np.ndarray) -> list[int]:
     return axes
 
 
-def _swap_large(inst: Instance, layout: Layout, boxes: np.ndarray, rng: np.random.Generator) -> None:
+def swap_large(inst: Instance, layout: Layout, boxes: np.ndarray, rng: np.random.Generator) -> None:
     """Swap the poses of two large copies of different items, centre for centre (sparrow's
     disruption): a new structure for the separator to resolve. `boxes` (copy_boxes) follow."""
     area = np.array([inst.items[k].area for k in inst.copies])
@@ -292,7 +303,7 @@ def compress(inst: Instance, cache: NFPCache, rotations: RotationProposal, layou
     shrunk[2 + axis] -= delta
     out = layout.copy()
     if swap > 0 and rng.random() < swap:
-        _swap_large(inst, out, boxes, rng)
+        swap_large(inst, out, boxes, rng)
     out.translation[(boxes[:, axis] + boxes[:, 2 + axis]) / 2 > cut, axis] -= delta
     separated, moves = separate(inst, cache, rotations, out, shrunk, rng, should_stop)
     if separated is None or layout_problems(inst, separated):

@@ -1,0 +1,45 @@
+"""Strip exploration (hybridnest/search/strip.py): a trajectory that only ever hands out valid
+layouts of shrinking length, and pools its failed separations to restart from."""
+
+import numpy as np
+
+from hybridnest import load_instance
+from hybridnest.construct import construct
+from hybridnest.geometry import diameter
+from hybridnest.layout import copy_boxes, layout_cost
+from hybridnest.nfp_cache import NFPCache
+from hybridnest.verify import layout_problems
+from hybridnest.search.config import SearchConfig
+from hybridnest.search.proposals import RotationProposal
+from hybridnest.search.strip import SHRINK_STEP, StripExplorer, explore_strip
+
+from conftest import EXAMPLES
+
+
+def test_the_explorer_shrinks_the_strip_and_pools_its_failures():
+    kit = load_instance(EXAMPLES / "pcb8.json")
+    height = 1.5 * max(diameter(it.outline) for it in kit.items)
+    inst = load_instance({"items": [{"id": it.id, "outline": it.outline.tolist(), "quantity": it.quantity}
+                                    for it in kit.items], "panel": {"height": height}})
+    rng = np.random.default_rng(0)
+    cache, rotations = NFPCache(inst), RotationProposal(inst, SearchConfig())
+    layout = construct(inst, cache, rotations.draw, rng)
+    cost = layout_cost(inst, layout)
+    ex = StripExplorer.starting(inst, layout, cost)
+    length, found = ex.length, 0
+    for _ in range(12):
+        pooled = len(ex.pool)
+        step, moves = explore_strip(inst, cache, rotations, ex, rng, lambda: False)
+        assert moves > 0
+        if step is None:   # failed: the layout of least overlap joined the pool
+            assert len(ex.pool) == pooled + 1 and not ex.shrink
+            continue
+        layout, new_cost = step
+        assert layout_problems(inst, layout) == []
+        assert new_cost < cost and abs(new_cost - layout_cost(inst, layout)) <= 1e-9 * cost
+        boxes = copy_boxes(inst, layout)
+        assert boxes[:, 2].max() - boxes[:, 0].min() <= ex.length * (1 + 1e-9)
+        assert ex.pool == [] and ex.shrink
+        cost, found = new_cost, found + 1
+    assert found >= 1   # a constructive layout has slack
+    assert ex.length <= length * (1 - SHRINK_STEP) * (1 + 1e-12)
