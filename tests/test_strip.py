@@ -43,3 +43,17 @@ def test_the_explorer_shrinks_the_strip_and_pools_its_failures():
         cost, found = new_cost, found + 1
     assert found >= 1   # a constructive layout has slack
     assert ex.length <= length * (1 - SHRINK_STEP) * (1 + 1e-12)
+
+
+def test_in_the_compression_phase_a_failure_goes_back_to_the_last_feasible_layout():
+    inst = load_instance({"items": [{"outline": [[0, 0], [10, 0], [10, 10], [0, 10]], "quantity": 3}],
+                          "panel": {"height": 10}})
+    rng = np.random.default_rng(1)
+    cache, rotations = NFPCache(inst), RotationProposal(inst, SearchConfig())
+    tight = construct(inst, cache, rotations.draw, rng)   # three squares in a row: nothing to take out
+    ex = StripExplorer.starting(inst, tight, layout_cost(inst, tight))
+    step, moves = explore_strip(inst, cache, rotations, ex, rng, lambda: False, rounds=3, step=0.01,
+                                disrupt=False)
+    assert step is None and moves > 0
+    assert ex.pool == [] and ex.shrink and ex.length == ex.feasible_length
+    assert np.array_equal(ex.layout.translation, tight.translation)

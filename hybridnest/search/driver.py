@@ -33,7 +33,7 @@ from .config import SearchConfig
 from .elite_buffer import EliteBuffer
 from .proposals import RotationProposal, not_worse, relocate, ruin_and_recreate
 from .separator import compress
-from .strip import StripExplorer, explore_strip
+from .strip import StripExplorer, compression_step, explore_strip
 
 COMPRESS_RANGE = 20.0   # compression slices are log-uniform in [compress_ratio / 20, compress_ratio]
 STEP_WEIGHT = 0.2       # a worker expects its next step to take the running mean of its steps' times
@@ -118,11 +118,19 @@ def run_worker(inst: Instance, seed: int, worker: int, budget_s: float | None, m
             return True
         return hooks.should_stop()
 
-    def in_final_phase() -> bool:
-        """The last `final_share` of the budget (of the moves in a fixed-move run)."""
+    def final_progress() -> float | None:
+        """How far into the last `final_share` of the budget (of the moves in a fixed-move run)
+        the search is, 0 to 1; None before it."""
         if moves is not None:
-            return res.moves >= (1 - cfg.final_share) * moves
-        return deadline is not None and time.perf_counter() >= deadline - cfg.final_share * budget_s
+            done = (res.moves - (1 - cfg.final_share) * moves) / max(cfg.final_share * moves, 1)
+        elif deadline is not None:
+            done = (time.perf_counter() - deadline) / max(cfg.final_share * budget_s, 1e-9) + 1
+        else:
+            return None
+        return done if done >= 0 else None
+
+    def in_final_phase() -> bool:
+        return final_progress() is not None
 
     def lattice_start() -> Layout | None:
         """Rows of boxes along the items' own axes, each item's long side along x or y (drawn),
@@ -214,7 +222,10 @@ def run_worker(inst: Instance, seed: int, worker: int, budget_s: float | None, m
                 if inst.panel.height is not None:   # strip mode: one exploration trajectory per episode
                     if ep.strip is None or ep.cost < ep.strip.cost * (1 - 1e-12):
                         ep.strip = StripExplorer.starting(inst, ep.layout, ep.cost)
-                    step, made = explore_strip(inst, cache, rotations, ep.strip, rng, out_of_budget, cfg.strip_rounds)
+                    progress = final_progress()   # the final phase compresses, as sparrow ends
+                    phase = {} if progress is None else {"step": compression_step(progress), "disrupt": False}
+                    step, made = explore_strip(inst, cache, rotations, ep.strip, rng, out_of_budget,
+                                               cfg.strip_rounds, **phase)
                 else:   # shrink the episode's box by a slice, separate
                     ratio = cfg.compress_ratio * COMPRESS_RANGE ** -rng.random()
                     step, made = compress(inst, cache, rotations, ep.layout, ep.cost, ratio, rng, out_of_budget,

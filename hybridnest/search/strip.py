@@ -10,6 +10,9 @@ ones (least overlap first), and the next attempt starts from one drawn from the 
 ones likelier (|N(0, POOL_STDDEV)| of the pool's length), after two large copies swap places
 (the disruption). Each attempt is one step of the episode, so relocations and the episode's
 patience still apply; an explorer restarts from the episode's layout when a relocation beat it.
+In the search's final phase the explorer compresses as sparrow's compression phase does: steps
+shrinking from 0.05 % to 0.001 % of the length over the phase, and a failure goes back to the
+last feasible layout for another cut instead of disrupting.
 """
 
 from __future__ import annotations
@@ -29,6 +32,7 @@ from .proposals import RotationProposal
 from .separator import least_overlap, swap_large
 
 SHRINK_STEP = 0.001   # sparrow's exploration shrink step: the target length's share cut per success
+COMPRESSION_STEPS = (5e-4, 1e-5)   # sparrow's compression phase: first and last shrink step
 POOL_STDDEV = 0.25    # sparrow's: how strongly a restart favours the pool's least overlap
 
 
@@ -37,27 +41,39 @@ class StripExplorer:
     layout: Layout           # where the next attempt starts (it may overlap)
     length: float            # the strip's target length
     cost: float              # the panel cost of the last feasible layout it started from or found
+    feasible: Layout         # that layout ...
+    feasible_length: float   # ... and its length
     shrink: bool = True      # the next attempt first shrinks the target (after a success)
     pool: list = field(default_factory=list)   # (overlap, n, layout), least overlap first
 
     @classmethod
     def starting(cls, inst: Instance, layout: Layout, cost: float) -> "StripExplorer":
         boxes = copy_boxes(inst, layout)
-        return cls(layout.copy(), float(boxes[:, 2].max() - boxes[:, 0].min()), cost)
+        length = float(boxes[:, 2].max() - boxes[:, 0].min())
+        return cls(layout.copy(), length, cost, layout.copy(), length)
+
+
+def compression_step(progress: float) -> float:
+    """The shrink step `progress` (0 to 1) through the final phase: log-linear between the
+    first and last of COMPRESSION_STEPS."""
+    first, last = COMPRESSION_STEPS
+    return first * (last / first) ** min(max(progress, 0.0), 1.0)
 
 
 def explore_strip(inst: Instance, cache: NFPCache, rotations: RotationProposal, ex: StripExplorer,
-                  rng: np.random.Generator, should_stop: Callable[[], bool],
-                  rounds: int = 30) -> tuple[tuple[Layout, float] | None, int]:
-    """One attempt of the explorer `ex` (updated in place), its separator striking after
-    `rounds` rounds without progress (sparrow: 200, at Rust's speed): ((layout, panel cost) when
-    it separated at a length below its last feasible one, else None; copy moves made, 0 when a
-    copy fits the strip at no rotation, so the explorer is done)."""
+                  rng: np.random.Generator, should_stop: Callable[[], bool], rounds: int = 30,
+                  step: float = SHRINK_STEP, disrupt: bool = True) -> tuple[tuple[Layout, float] | None, int]:
+    """One attempt of the explorer `ex` (updated in place), shrinking by `step` of the length
+    after a success, its separator striking after `rounds` rounds without progress (sparrow:
+    200, at Rust's speed); a failure is pooled and disrupted, or with `disrupt` False (the
+    compression phase) dropped for another cut from the last feasible layout. Returns ((layout,
+    panel cost) when it separated at a length below its last feasible one, else None; copy moves
+    made, 0 when a copy fits the strip at no rotation, so the explorer is done)."""
     layout = ex.layout.copy()
     boxes = copy_boxes(inst, layout)
     x0, y0 = boxes[:, 0].min(), boxes[:, 1].min()
     if ex.shrink:
-        delta = SHRINK_STEP * ex.length
+        delta = step * ex.length
         cut = x0 + rng.random() * ex.length
         layout.translation[(boxes[:, 0] + boxes[:, 2]) / 2 > cut, 0] -= delta
         ex.length -= delta
@@ -69,9 +85,13 @@ def explore_strip(inst: Instance, cache: NFPCache, rotations: RotationProposal, 
     if overlap <= 0 and not layout_problems(inst, least):
         cost = layout_cost(inst, least)
         ex.layout, ex.pool, ex.shrink = least, [], True
+        ex.feasible, ex.feasible_length = least, ex.length
         if cost < ex.cost * (1 - 1e-12):
             ex.cost = cost
             return (least, cost), max(moves, 1)
+        return None, max(moves, 1)
+    if not disrupt:
+        ex.layout, ex.length, ex.shrink = ex.feasible.copy(), ex.feasible_length, True
         return None, max(moves, 1)
     bisect.insort(ex.pool, (overlap, len(ex.pool), least))   # n: ties never compare layouts
     pick = int(min(abs(rng.normal(0.0, POOL_STDDEV)), 0.999) * len(ex.pool))
