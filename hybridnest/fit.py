@@ -1,14 +1,15 @@
-"""Placements read back from a drawing of placed boards (a KiKit panel, a DXF export).
+"""Placements read back from a drawing of placed boards (a KiKit panel).
 
 A panel file holds outlines, not placements, and not even the kit's vertices: KiKit writes each
 board's edge as its own polyline (arcs in its own segments). So every drawn board is matched to
 a kit item by the rigid motion that lays the item's outline onto it: started from the two
-shapes' area centroids at a few dozen angles, refined by symmetric point-to-polyline ICP
-(Besl & McKay 1992: the item's vertices pulled to their nearest points on the board's edge and
-the board's vertices to the item's, each step a 2D Kabsch fit). A board counts as that item when
-every vertex of either lies within FIT_TOLERANCE_MM of the other's edge (two flattenings of one
-arc differ by at most the import tolerance, 0.01 mm, each); the fitted placements then go to the
-ordinary verifier, which checks overlaps and spacing on the kit's own outlines.
+shapes' area centroids at every degree (the best few kept), refined by symmetric
+point-to-polyline ICP (Besl & McKay 1992: the item's vertices pulled to their nearest points on
+the board's edge and the board's vertices to the item's, each step a 2D Kabsch fit). A board
+counts as that item when every vertex of either lies within FIT_TOLERANCE_MM of the other's edge
+(two flattenings of one arc differ by at most the import tolerance, 0.01 mm, each); the fitted
+placements then go to the ordinary verifier, which checks overlaps and spacing on the kit's own
+outlines.
 """
 
 from __future__ import annotations
@@ -46,6 +47,11 @@ def _nearest_on(points: np.ndarray, ring: np.ndarray) -> np.ndarray:
     return foot[np.arange(len(points)), dist.argmin(axis=1)]
 
 
+def _gaps(points: np.ndarray, ring: np.ndarray) -> np.ndarray:
+    """Each point's distance to the closed polyline `ring`."""
+    return np.linalg.norm(points - _nearest_on(points, ring), axis=1)
+
+
 def _kabsch(src: np.ndarray, dst: np.ndarray) -> tuple[float, np.ndarray]:
     """(degrees, translation) of the rigid motion taking src to dst with least squares."""
     cs, cd = src.mean(axis=0), dst.mean(axis=0)
@@ -56,8 +62,7 @@ def _kabsch(src: np.ndarray, dst: np.ndarray) -> tuple[float, np.ndarray]:
 
 def _misfit(item: np.ndarray, board: np.ndarray, angle: float, t: np.ndarray) -> float:
     placed = rotate(item, angle) + t
-    return max(float(np.linalg.norm(placed - _nearest_on(placed, board), axis=1).max()),
-               float(np.linalg.norm(board - _nearest_on(board, placed), axis=1).max()))
+    return max(float(_gaps(placed, board).max()), float(_gaps(board, placed).max()))
 
 
 def fit_ring(item: Ring, board: Ring) -> tuple[float, np.ndarray, float]:
@@ -68,8 +73,7 @@ def fit_ring(item: Ring, board: Ring) -> tuple[float, np.ndarray, float]:
     starts = []
     for angle in np.arange(START_ANGLES) * (360.0 / START_ANGLES):
         t = cb - rotate(ci[None], angle)[0]
-        placed = rotate(item, angle) + t
-        starts.append((float(np.linalg.norm(placed - _nearest_on(placed, board), axis=1).mean()), angle, t))
+        starts.append((float(_gaps(rotate(item, angle) + t, board).mean()), angle, t))
     best = None
     for _, angle, t in sorted(starts, key=lambda s: s[0])[:REFINED_STARTS]:
         for _ in range(ICP_STEPS):

@@ -31,7 +31,6 @@ NestedTabs puts tabs on those lines where a tab meets both sides with its whole 
 
 from __future__ import annotations
 
-import math
 from pathlib import Path
 from typing import Mapping, Sequence
 
@@ -47,6 +46,7 @@ from kikit.substrate import Substrate
 from .api import solve
 from .budget import parse_budget
 from .errors import InputError
+from .geometry import rotate
 from .importers import import_file
 from .instance import instance_from_dict
 from .solution import Solution
@@ -97,10 +97,7 @@ def place_boards(panel: Panel, solution: Solution, files: Mapping[str, str | Pat
     for p in solution.placements:
         area = areas[p["item"]]
         o = getOriginCoord(Origin.Center, area)
-        ox, oy = toMm(o[0]), -toMm(o[1])
-        r = math.radians(p["rotation"])
-        dx = p["translation"][0] + math.cos(r) * ox - math.sin(r) * oy
-        dy = p["translation"][1] + math.sin(r) * ox + math.cos(r) * oy
+        dx, dy = map(float, p["translation"] + rotate(np.array([[toMm(o[0]), -toMm(o[1])]]), p["rotation"])[0])
         panel.appendBoard(str(files[p["item"]]), pcbnew.VECTOR2I(fromMm(dx), fromMm(-dy)), sourceArea=area,
                           origin=Origin.Center, rotationAngle=fromDegrees(p["rotation"]),
                           inheritDrc=p["item"] == rules_from,
@@ -175,7 +172,8 @@ def build_partition_lines(panel: Panel, spacing: float, framing: Sequence[Substr
     mid, d = ends.mean(axis=1), ends[:, 1] - ends[:, 0]
     normal = np.column_stack([-d[:, 1], d[:, 0]]) / np.maximum(np.hypot(d[:, 0], d[:, 1]), 1e-12)[:, None]
     tree = shapely.STRtree(shapely.points(xy))
-    sides = [owner[tree.query_nearest(shapely.points(mid + sign * 1e-3 * step * normal), all_matches=False)[1]] for sign in (1, -1)]
+    sides = [owner[tree.query_nearest(shapely.points(mid + sign * 1e-3 * step * normal), all_matches=False)[1]]
+             for sign in (1, -1)]
     lo, hi = np.minimum(*sides), np.maximum(*sides)
     lines: list[list] = [[] for _ in boards]
     for board in boards:
@@ -232,7 +230,9 @@ def build_tab_annotations(panel: Panel, width: float, spacing: float) -> None:
             used = set()
             for target in targets:
                 for pos in sorted(candidates, key=lambda c: abs(c - target)):
-                    if pos in used or abs(pos - target) > line.length / (2 * count):
+                    if abs(pos - target) > line.length / (2 * count):
+                        break   # past this tab's share of the line
+                    if pos in used:
                         continue
                     p = shapely.line_interpolate_point(line, pos)
                     sides = [(j, _tab_direction(p, boards[j].substrates, width))
@@ -271,9 +271,14 @@ def parse_arg(arg: str) -> dict:
 class NestedLayout(LayoutPlugin):
     """KiKit layout plugin: `copies` copies of the input board, placed by hybridnest's solve."""
 
+    @property
+    def spacing(self) -> float:
+        """KiKit's space between boards (the larger of hspace and vspace), mm."""
+        return toMm(max(self.hspace, self.vspace))
+
     def buildLayout(self, panel: Panel, inputFile: str, sourceArea: pcbnew.BOX2I) -> list[Substrate]:
         opts = parse_arg(self.userArg or "")
-        return nest_boards(panel, {inputFile: opts["copies"]}, spacing=toMm(max(self.hspace, self.vspace)),
+        return nest_boards(panel, {inputFile: opts["copies"]}, spacing=self.spacing,
                            budget=opts.get("budget", DEFAULT_BUDGET_S), seed=opts.get("seed", 0),
                            workers=opts.get("workers"), rotation_step=opts.get("rotation-step"),
                            out=opts.get("solution"), areas={inputFile: sourceArea},
@@ -281,7 +286,7 @@ class NestedLayout(LayoutPlugin):
                            net_pattern=self.netPattern, ref_pattern=self.refPattern)
 
     def buildPartitionLine(self, panel: Panel, framingSubstrates: Sequence[Substrate]) -> None:
-        build_partition_lines(panel, toMm(max(self.hspace, self.vspace)), framingSubstrates)
+        build_partition_lines(panel, self.spacing, framingSubstrates)
 
 
 class NestedTabs(TabsPlugin):

@@ -219,7 +219,7 @@ def run_worker(inst: Instance, seed: int, worker: int, budget_s: float | None, m
                 name, step = "policy", policy_step(ep, proposals[e])
             elif wants_compression(ep):
                 name, started = "compress", time.perf_counter()
-                if inst.panel.height is not None:   # strip mode: one exploration trajectory per episode
+                if strip_mode:   # one exploration trajectory per episode
                     if ep.strip is None or ep.cost < ep.strip.cost * (1 - 1e-12):
                         ep.strip = StripExplorer.starting(inst, ep.layout, ep.cost)
                     progress = final_progress()   # the final phase compresses, as sparrow ends

@@ -28,6 +28,7 @@ from hybridnest.layout import Layout, copy_boxes, layout_cost
 from hybridnest.nfp_cache import NFPCache
 from hybridnest.verify import layout_problems
 
+from .config import SearchConfig
 from .proposals import RotationProposal
 from .separator import least_overlap, swap_large
 
@@ -61,7 +62,8 @@ def compression_step(progress: float) -> float:
 
 
 def explore_strip(inst: Instance, cache: NFPCache, rotations: RotationProposal, ex: StripExplorer,
-                  rng: np.random.Generator, should_stop: Callable[[], bool], rounds: int = 30,
+                  rng: np.random.Generator, should_stop: Callable[[], bool],
+                  rounds: int = SearchConfig.strip_rounds,
                   step: float = SHRINK_STEP, disrupt: bool = True) -> tuple[tuple[Layout, float] | None, int]:
     """One attempt of the explorer `ex` (updated in place), shrinking by `step` of the length
     after a success, its separator striking after `rounds` rounds without progress (sparrow:
