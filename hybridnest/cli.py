@@ -278,7 +278,7 @@ def _cmd_solve_many(args) -> int:
 
 
 def _cmd_study(args) -> int:
-    from .api import resolve_policy
+    from .api import resolve_policy, solve
     from .bench import kit_files
     from .instance import load_instance
 
@@ -294,8 +294,13 @@ def _cmd_study(args) -> int:
         base = replace(base, policy=resolve_policy(kits[0], args.policy))
     storage = args.storage or f"sqlite:///{Path(args.out).with_suffix('.db')}"
     try:
-        study = run_study(kits, parse_budget(args.budget), args.trials, storage, args.study_name, args.workers,
-                          base, args.seed, log=lambda line: print(line, file=sys.stderr, flush=True))
+        budget = parse_budget(args.budget)
+
+        def occupancy(inst, cfg) -> float:
+            return solve(inst, budget=budget, seed=args.seed, workers=args.workers, config=cfg).occupancy
+
+        study = run_study(kits, occupancy, args.trials, storage, args.study_name, base, args.seed,
+                          log=lambda line: print(line, file=sys.stderr, flush=True))
     except ImportError as e:
         raise InputError(f"--storage {storage}: {e} (PostgreSQL: pip install psycopg2-binary and use "
                          "postgresql+psycopg2://...)") from None
@@ -361,9 +366,11 @@ def _cmd_train(args) -> int:
                              "or train on --instances")
         kits = KitSource(dataset=PolygonDataset(path), split="train", n_items=TIERS[info["tier"]])
     limit = parse_budget(args.time_limit) if args.time_limit else None
+    from .search.teacher import heuristic_samples
+
     train(run, kits, out, Path(args.resume) if args.resume else None, kit_info=info,
           log=lambda line: print(line, file=sys.stderr, flush=True), time_limit_s=limit,
-          snapshot_every=args.snapshot_every)
+          snapshot_every=args.snapshot_every, teacher=heuristic_samples)
     print(f"checkpoint {out}, log {out}.csv")
     return 0
 

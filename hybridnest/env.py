@@ -62,6 +62,12 @@ def relative_rotation(k: int, bins: int = ROTATION_BINS) -> float:
     return k * 360.0 / bins - 180.0
 
 
+def rotation_bin(current: float, target: float) -> int:
+    """The relative rotation bin that turns `current` into `target` (the inverse of `relative_rotation`)."""
+    delta = (target - current + 180.0) % 360.0 - 180.0
+    return int(round((delta + 180.0) * ROTATION_BINS / 360.0)) % ROTATION_BINS
+
+
 def boundary_patches(rings: list[np.ndarray], tokens: int = NFP_TOKENS,
                      patch: int = PATCH) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
     """Resample rings into whole patches: (points (m*patch, 2), hole, position, length) for the

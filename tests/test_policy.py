@@ -14,6 +14,7 @@ from hybridnest.instance import Instance, Item
 from hybridnest.verify import layout_problems
 from hybridnest.policy.actor_critic import ActorCritic, boundary_batch, load_policy, observation_batch, save_policy
 from hybridnest.policy.ppo import Args, train
+from hybridnest.search.teacher import heuristic_samples
 
 torch.set_num_threads(1)
 
@@ -159,10 +160,11 @@ def test_smoke_training_resumes_exactly(tmp_path):
                 minibatch_size=4, update_epochs=2, adv_filter=0.0, imitation_samples=8, imitation_epochs=1,
                 imitation_coef=0.5)
     kits = KitSource([load_instance(EXAMPLES / "pcb4.json"), star_kit(3, 9)])
-    straight = train(args, kits, tmp_path / "a.pt", log=lambda _: None)
-    train(args, kits, tmp_path / "b.pt", log=lambda _: None, stop_after_updates=1)
+    quiet = {"log": lambda _: None, "teacher": heuristic_samples}
+    straight = train(args, kits, tmp_path / "a.pt", **quiet)
+    train(args, kits, tmp_path / "b.pt", stop_after_updates=1, **quiet)
     assert torch.load(tmp_path / "b.pt", weights_only=False)["update"] == 1
-    resumed = train(args, kits, tmp_path / "b.pt", resume=tmp_path / "b.pt", log=lambda _: None)
+    resumed = train(args, kits, tmp_path / "b.pt", resume=tmp_path / "b.pt", **quiet)
     sa = torch.load(straight, weights_only=False)["model"]
     sb = torch.load(resumed, weights_only=False)["model"]
     assert all(torch.equal(sa[k], sb[k]) for k in sa)
@@ -185,7 +187,8 @@ def test_evaluation_scores_the_best_occupancy_reached(model):
 
 
 def test_imitation_learns_the_heuristic_choices():
-    from hybridnest.policy.imitation import heuristic_samples, imitate, imitation_batch, rotation_bin
+    from hybridnest.env import rotation_bin
+    from hybridnest.policy.imitation import imitate, imitation_batch
 
     assert rotation_bin(10.0, 10.0) == 360 and rotation_bin(350.0, 10.0) == 400
     kits = KitSource([load_instance(EXAMPLES / "pcb4.json")])
@@ -219,11 +222,11 @@ def test_data_parallel_training_with_torchrun_on_cpu(tmp_path):
         "import sys\nfrom pathlib import Path\n"
         f"sys.path.insert(0, {str(EXAMPLES.parent)!r})\n"
         "from hybridnest import load_instance\nfrom hybridnest.env import KitSource\n"
-        "from hybridnest.policy.ppo import Args, train\n"
+        "from hybridnest.policy.ppo import Args, train\nfrom hybridnest.search.teacher import heuristic_samples\n"
         "args = Args(total_steps=24, num_envs=2, env_workers=1, episode_steps=6, warmup_steps=2,\n"
         "            minibatch_size=4, update_epochs=2, adv_filter=0.0, imitation_samples=6, imitation_coef=0.5)\n"
         f"train(args, KitSource([load_instance({str(EXAMPLES / 'pcb4.json')!r})]), Path({str(tmp_path / 'ck.pt')!r}),"
-        " log=lambda _: None)\n")
+        " log=lambda _: None, teacher=heuristic_samples)\n")
     p = subprocess.run(["torchrun", "--standalone", "--nproc_per_node", "2", str(script)], capture_output=True,
                        text=True, timeout=600)
     assert p.returncode == 0, p.stderr[-2000:]

@@ -1,71 +1,22 @@
-"""Imitation warm start: before PPO, the policy learns the geometric heuristic's choices.
+"""Imitation warm start: before PPO, the policy learns a teacher's choices.
 
 The seed trains from scratch for 10^10 steps on 8 GPUs; on 2 CPU cores the max-reward is too
 sparse for a random policy to find (almost every random move worsens a greedy constructive
-layout). So a fresh run first clones the search's own proposal (hybridnest/search/proposals.py): the copy
-it picks (biased to the bounding box's edge), the rotation it draws (keep, nudge, the item's axes
-or fresh), and, on the resampled ∂F, the point nearest to the exact least-cost placement. The
-samples come from heuristic trajectories (moves kept when not worse), so states look like those
-of a real search. Then PPO improves on that prior with the seed's MDP unchanged; optionally the
-same cross-entropy stays in PPO's loss (`Args.imitation_coef`), so the prior is not washed out
-while the sparse max-reward is still being found.
+layout). So a fresh run first clones a teacher: the copy it moved, the relative rotation bin and
+the ∂F point nearest to where it went. The teacher is handed to `ppo.train` as a sampler (the
+search's heuristic is hybridnest/search/teacher.py), so the arrows run one way: search -> policy
+-> core. Then PPO improves on that prior with the seed's MDP unchanged; optionally the same
+cross-entropy stays in PPO's loss (`Args.imitation_coef`), so the prior is not washed out while
+the sparse max-reward is still being found.
 """
 
 from __future__ import annotations
 
-import numpy as np
 import torch
 
-from hybridnest.construct import construct
-from hybridnest.env import PATCH, ROTATION_BINS, KitSource, LayoutView
-from hybridnest.forbidden import best_placement
-from hybridnest.layout import layout_cost
-from hybridnest.nfp_cache import NFPCache
-from hybridnest.search.config import SearchConfig
-from hybridnest.search.proposals import RotationProposal, pick_copy
+from hybridnest.env import PATCH
 
 from .actor_critic import ActorCritic, boundary_batch, observation_batch
-
-
-def rotation_bin(current: float, target: float) -> int:
-    """The relative rotation bin that turns `current` into `target` (env.relative_rotation)."""
-    delta = (target - current + 180.0) % 360.0 - 180.0
-    return int(round((delta + 180.0) * ROTATION_BINS / 360.0)) % ROTATION_BINS
-
-
-def heuristic_samples(kits: KitSource, count: int, seed: int, episode_moves: int = 40,
-                      improving_only: bool = False) -> list[dict]:
-    """`count` (observation, ∂F tokens, copy, rotation bin, ∂F point) of the heuristic. With
-    `improving_only`, only the moves that lowered the layout's cost are kept (expert iteration's
-    filter: the clone then prefers the heuristic's successful draws over its proposal as a whole)."""
-    rng = np.random.default_rng([seed, 99])
-    cfg = SearchConfig()
-    out: list[dict] = []
-    while len(out) < count:
-        inst = kits.draw(rng)
-        cache, view, rotations = NFPCache(inst), LayoutView(inst), RotationProposal(inst, cfg)
-        layout = construct(inst, cache, rotations.draw, rng)
-        cost = best_cost = layout_cost(inst, layout)
-        for t in range(episode_moves):
-            c = pick_copy(inst, layout, cfg, rng)
-            current = float(layout.rotation[c])
-            k = rotation_bin(current, rotations.draw(inst.copies[c], current, rng))
-            rot = view.target_rotation(layout, c, k)
-            p = best_placement(inst, cache, layout, c, rot, rng)
-            if p is None:
-                continue
-            if not improving_only or p.cost < cost * (1 - 1e-9):
-                tokens, pts = view.boundary(cache, layout, c, rot)
-                nearest = int(np.argmin(np.hypot(*(pts - p.translation).T)))
-                out.append({"obs": view.observe(layout, t / episode_moves, inst.total_area / best_cost),
-                            "bound": tokens, "item": c, "rotation": k, "place": nearest})
-            if p.cost <= cost * (1 + 1e-12):
-                layout = layout.copy()
-                layout.rotation[c], layout.translation[c], cost = rot, p.translation, p.cost
-                best_cost = min(best_cost, cost)
-            if len(out) >= count:
-                break
-    return out
 
 
 def imitation_batch(samples: list[dict]) -> dict:

@@ -1,7 +1,8 @@
 """PPO for the learning-to-improve nesting MDP, in one file (CleanRL's ppo.py is the model;
 seed appendix A and DESIGN §5 give every number).
 
-A fresh run may first clone the search heuristic (`imitation_samples`, hybridnest/policy/imitation.py).
+A fresh run may first clone a teacher (`imitation_samples` drawn from `train`'s `teacher`, e.g. the search
+heuristic of hybridnest/search/teacher.py; hybridnest/policy/imitation.py).
 One update:
   1. rollout: `num_envs` episodes of `episode_steps` steps from random constructive layouts of
      freshly drawn kits; the first `warmup_steps` are played by the current policy without being
@@ -11,7 +12,7 @@ One update:
      loss, per-head entropy bonuses (item / rotation / placement), advantage normalization and
      filtering (samples whose normalized |A| < η carry no signal and are skipped), global grad
      norm clip, early stop when the approximate KL passes `target_kl`; optionally (ours, not the
-     seed's) the imitation cross-entropy on a minibatch of the heuristic's samples, weighted by
+     seed's) the imitation cross-entropy on a minibatch of the teacher's samples, weighted by
      `imitation_coef`, so the cloned prior anchors the policy while the sparse reward is found;
   4. one CSV log row, then an atomic checkpoint.
 Everything random in an update is seeded by (seed, update), so a run resumed from a checkpoint
@@ -27,6 +28,7 @@ import csv
 import math
 import os
 import time
+from collections.abc import Callable
 from dataclasses import asdict, dataclass, fields
 from pathlib import Path
 
@@ -37,8 +39,11 @@ from torch import nn
 from hybridnest.env import KitSource, VecEnv
 
 from .actor_critic import ActorCritic, boundary_batch, observation_batch, save_policy
-from .imitation import heuristic_samples, imitate, imitation_batch, imitation_loss
+from .imitation import imitate, imitation_batch, imitation_loss
 from .pot import ModelConfig
+
+# (kits, count, seed, improving_only=...) -> samples of hybridnest/policy/imitation.py's form
+Teacher = Callable[..., list[dict]]
 
 
 @dataclass
@@ -68,11 +73,11 @@ class Args:
     target_kl: float = 0.02
     bf16: str = "auto"              # auto: on CUDA with bf16 support; "on" / "off" to force
     reward_scale: float = 100.0     # occupancy in percentage points: the max-reward is ~1e-3 per step
-    imitation_samples: int = 0      # a fresh run first clones the heuristic on this many states
+    imitation_samples: int = 0      # a fresh run first clones the teacher on this many states
     imitation_epochs: int = 4       # (hybridnest/policy/imitation.py; 0 samples: PPO from scratch, as the seed)
     imitation_lr: float = 3e-4
     imitation_coef: float = 0.0     # weight of that cross-entropy kept in PPO's loss (0: pure PPO)
-    imitation_improving_only: bool = False   # clone only the heuristic's moves that lowered the cost
+    imitation_improving_only: bool = False   # clone only the teacher's moves that lowered the cost
 
     @property
     def steps_per_update(self) -> int:
@@ -299,12 +304,14 @@ def snapshot_path(out: Path, update: int) -> Path:
 
 def train(args: Args, kits: KitSource, out: Path, resume: Path | None = None, log=print,
           kit_info: dict | None = None, stop_after_updates: int | None = None,
-          time_limit_s: float | None = None, snapshot_every: int = 0) -> Path:
+          time_limit_s: float | None = None, snapshot_every: int = 0, teacher: Teacher | None = None) -> Path:
     """Train (or resume) and write checkpoints to `out`, the CSV log to `out` + .csv. This call
     stops early after `stop_after_updates` updates or once `time_limit_s` has passed (at an
     update's end); resuming the checkpoint then continues the same run exactly. Every
     `snapshot_every` updates a policy-only snapshot `<out stem>.uNNNNN.pt` is kept (the
-    checkpoint-vs-inference study, seed §5.3)."""
+    checkpoint-vs-inference study, seed §5.3). With `imitation_samples`, `teacher(kits, count, seed,
+    improving_only=...)` supplies the states and choices to clone (hybridnest/search/teacher.py's
+    `heuristic_samples`); it must be deterministic in its seed for a resume to repeat the run."""
     distributed = "WORLD_SIZE" in os.environ and int(os.environ["WORLD_SIZE"]) > 1
     if distributed:
         torch.distributed.init_process_group("nccl" if torch.cuda.is_available() else "gloo")
@@ -325,9 +332,11 @@ def train(args: Args, kits: KitSource, out: Path, resume: Path | None = None, lo
         start_update, wall0 = ckpt["update"], ckpt["wall_s"]
     imitation = None
     if args.imitation_samples > 0 and (resume is None or args.imitation_coef > 0):
+        if teacher is None:
+            raise ValueError("imitation_samples > 0 needs a teacher to draw them from")
         # the samples are seeded, so a resumed run rebuilds the same ones for its auxiliary loss
-        imitation = imitation_batch(heuristic_samples(kits, args.imitation_samples, args.seed + 1000 * rank,
-                                                      improving_only=args.imitation_improving_only))
+        imitation = imitation_batch(teacher(kits, args.imitation_samples, args.seed + 1000 * rank,
+                                            improving_only=args.imitation_improving_only))
     if resume is None and imitation is not None and rank == 0:
         # only rank 0 imitates: DDP (below) starts every rank from rank 0's weights
         imitate(core, imitation, args.imitation_epochs, args.imitation_lr, args.minibatch_size, args.seed, log=log)

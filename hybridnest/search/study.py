@@ -2,8 +2,8 @@
 
 A trial is a `SearchConfig` (episode length, elite buffer size and resampling rate, the move mix,
 rotation proposals, and with a policy: episodes per worker, temperature, policy/heuristic mix,
-stage 2); its objective is the mean occupancy over the given kits, each solved with the same
-budget, seed and workers. The running mean is reported after every kit so the median pruner can
+stage 2); its objective is the mean occupancy over the given kits, each solved by the caller's
+`occupancy` with the same budget, seed and workers. The running mean is reported after every kit so the median pruner can
 stop hopeless trials early. Storage: SQLite by default; an RDB URL (PostgreSQL) shared by several
 machines running the same command turns the study into a distributed one (optuna coordinates
 the trials through the database).
@@ -13,6 +13,7 @@ from __future__ import annotations
 
 import json
 import time
+from collections.abc import Callable
 from dataclasses import replace
 from pathlib import Path
 
@@ -57,15 +58,16 @@ def suggest(trial: optuna.Trial, base: SearchConfig) -> SearchConfig:
     return cfg
 
 
-def run_study(kits: list[Instance], budget: float, trials: int, storage: str, name: str, workers: int,
-              base: SearchConfig, seed: int = 0, log=print) -> optuna.Study:
-    from hybridnest.api import solve
+def run_study(kits: list[Instance], occupancy: Callable[[Instance, SearchConfig], float], trials: int,
+              storage: str, name: str, base: SearchConfig, seed: int = 0, log=print) -> optuna.Study:
+    """Run `trials` trials; `occupancy(kit, config)` solves one kit at the study's budget (the caller
+    sits above the search: hybridnest/cli.py passes api.solve)."""
 
     def objective(trial: optuna.Trial) -> float:
         cfg = suggest(trial, base)
         scores = []
         for k, inst in enumerate(kits):
-            scores.append(solve(inst, budget=budget, seed=seed, workers=workers, config=cfg).occupancy)
+            scores.append(occupancy(inst, cfg))
             trial.report(sum(scores) / len(scores), k)
             if trial.should_prune():
                 raise optuna.TrialPruned()
