@@ -366,11 +366,13 @@ def _cmd_train(args) -> int:
                              "or train on --instances")
         kits = KitSource(dataset=PolygonDataset(path), split="train", n_items=TIERS[info["tier"]])
     limit = parse_budget(args.time_limit) if args.time_limit else None
-    from .search.teacher import heuristic_samples
+    from .search.teacher import TEACHERS
 
+    if run.imitation_teacher not in TEACHERS:
+        raise InputError(f"imitation_teacher: {run.imitation_teacher!r} is none of {', '.join(TEACHERS)}")
     train(run, kits, out, Path(args.resume) if args.resume else None, kit_info=info,
           log=lambda line: print(line, file=sys.stderr, flush=True), time_limit_s=limit,
-          snapshot_every=args.snapshot_every, teacher=heuristic_samples)
+          snapshot_every=args.snapshot_every, teacher=TEACHERS[run.imitation_teacher])
     print(f"checkpoint {out}, log {out}.csv")
     return 0
 

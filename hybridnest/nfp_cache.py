@@ -16,7 +16,7 @@ from typing import NamedTuple
 import numpy as np
 import shapely
 
-from .constants import CLIPPER_RANGE, COLLISION_MARGIN, DENSE_OUTLINE, DENSE_TOLERANCE, ORIENTED_NFPS
+from .constants import CLIPPER_RANGE, COLLISION_MARGIN, DENSE_OUTLINE, DENSE_TOLERANCE, ORIENTED_NFPS, PACKED_NFPS
 from .geometry import Ring, diameter, offset_polygon, oriented, rotate, signed_area
 from .instance import Instance
 from .nfp import Shape, no_fit_polygon
@@ -63,6 +63,7 @@ class NFPCache:
                              for it, r in zip(inst.items, rings)])
         self._store: dict[tuple[int, int, float], list[Ring]] = {}
         self._oriented: OrderedDict[tuple[int, int, float, float], OrientedNFP] = OrderedDict()
+        self._packed: OrderedDict[tuple, tuple] = OrderedDict()
         self.computed = 0
         self.compute_s = 0.0   # time spent computing NFPs
 
@@ -102,6 +103,23 @@ class NFPCache:
         self._oriented[key] = hit
         if len(self._oriented) > ORIENTED_NFPS:
             self._oriented.popitem(last=False)
+        return hit
+
+    def packed(self, keys: tuple[tuple[int, float], ...], b: int, rot_b: float) -> tuple:
+        """The oriented NFPs of every (item, rotation) in `keys` for item b moving at rot_b, packed
+        for numba kernels: (edges stacked, first (edges of key g: first[g]:first[g + 1]), boxes
+        (one per key)). An LRU of PACKED_NFPS: a separator reads the same packs all along."""
+        key = (keys, b, rot_b)
+        hit = self._packed.get(key)
+        if hit is not None:
+            self._packed.move_to_end(key)
+            return hit
+        nfps = [self.oriented(a, rot_a, b, rot_b) for a, rot_a in keys]
+        first = np.concatenate([[0], np.cumsum([len(n.edges) for n in nfps])]).astype(np.int64)
+        hit = (np.vstack([n.edges for n in nfps]), first, np.array([n.box for n in nfps]))
+        self._packed[key] = hit
+        if len(self._packed) > PACKED_NFPS:
+            self._packed.popitem(last=False)
         return hit
 
     def may_reach(self, boxes: np.ndarray, items: np.ndarray, box: np.ndarray, item: int,

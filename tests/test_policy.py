@@ -255,3 +255,21 @@ def test_train_cli_runs_a_configured_tiny_training(tmp_path):
     for extra in (["--resume", str(tmp_path / "ck.pt"), "--config", str(cfg)], ["--config", str(tmp_path / "bad.json")]):
         p = train_cli("--steps", "24", *extra)
         assert p.returncode == 2 and len(p.stderr.strip().splitlines()) == 1 and "Traceback" not in p.stderr
+
+
+def test_search_teacher_asks_for_the_way_back_to_the_search_best_layout():
+    from hybridnest.policy.imitation import imitate, imitation_batch
+    from hybridnest.search.teacher import search_samples
+
+    kits = KitSource([load_instance(EXAMPLES / "pcb4.json")])
+    samples = search_samples(kits, 12, seed=0, improving_only=True, budget_s=0.5)
+    assert len(samples) == 12
+    for s in samples:
+        assert s["bound"].valid[s["place"] // PATCH]
+        # improving only: the displaced layout is no better than the best one (float32 scalars)
+        assert s["obs"].occupancy <= float(s["obs"].scalars[1]) + 1e-6
+    # a fresh model learns the way back
+    torch.manual_seed(0)
+    model = ActorCritic()
+    losses = imitate(model, imitation_batch(samples), epochs=6, lr=1e-3, minibatch=4, seed=0, log=lambda _: None)
+    assert losses[-1] < losses[0]

@@ -122,15 +122,35 @@ def test_only_axes_that_make_the_panel_cheaper_are_shrunk():
 
 
 def test_overlaps_read_only_pairs_whose_boxes_meet_and_match_every_pair():
-    # a pile of 30 copies: the pruned depth matrix equals the one over all pairs
+    # a pile of 30 copies: the pruned loss matrix equals the one over all pairs
     inst, cache, rotations, rng, feasible = constructed(
         {"spacing": 0.5, "items": [{"outline": star(14, 5).tolist(), "quantity": 18},
                                    {"outline": star(9, 6).tolist(), "quantity": 12}]}, 2)
     piled = feasible.copy()
     piled.translation = feasible.translation * 0.6
     ov = Overlaps(inst, cache, piled)
-    full = np.zeros_like(ov.depth)
+    full = np.zeros_like(ov.loss)
     for c in range(len(inst.copies)):
-        full[c] = ov.depths(ov.target(c, float(piled.rotation[c])), piled.translation[c][None])[0]
+        full[c] = ov.losses(ov.target(c, float(piled.rotation[c])), piled.translation[c][None], c)[0]
     assert ov.total() > 0
-    np.testing.assert_allclose(ov.depth, np.maximum(full, full.T), rtol=1e-9, atol=1e-12)
+    np.testing.assert_allclose(ov.loss, np.maximum(full, full.T), rtol=1e-9, atol=1e-12)
+
+
+def test_pose_search_kernel_scores_the_pose_it_returns_and_stays_in_the_box():
+    # the numba pose search's weighted loss is the pair losses' weighted sum at its pose
+    from hybridnest.search.separator import _best_pose, _translation_range
+
+    inst, cache, rotations, rng, feasible = constructed(EXAMPLES / "pcb8.json", 5)
+    box = bounding_box(inst, feasible)
+    piled = feasible.copy()
+    piled.translation = feasible.translation * 0.6 + 0.4 * (box[:2] + box[2:]) / 2
+    ov = Overlaps(inst, cache, piled)
+    ov.weight = 1.0 + rng.random(ov.weight.shape) * 3
+    for c in range(len(inst.copies)):
+        rot = float(piled.rotation[c])
+        e, t, row = _best_pose(ov, c, rot, box, rng)
+        span = _translation_range(inst, c, rot, box)
+        assert (t >= span[:2] - 1e-12).all() and (t <= span[2:] + 1e-12).all()
+        assert abs(e - row @ ov.weight[c]) <= 1e-9 * max(1.0, e)
+        here = ov.losses(ov.target(c, rot), piled.translation[c][None], c)[0] @ ov.weight[c]
+        assert e <= here + 1e-9   # never worse than staying (the current pose is a sample)

@@ -78,6 +78,7 @@ class Args:
     imitation_lr: float = 3e-4
     imitation_coef: float = 0.0     # weight of that cross-entropy kept in PPO's loss (0: pure PPO)
     imitation_improving_only: bool = False   # clone only the teacher's moves that lowered the cost
+    imitation_teacher: str = "heuristic"     # which teacher (the caller's; hybridnest/search/teacher.py's TEACHERS)
 
     @property
     def steps_per_update(self) -> int:

@@ -5,10 +5,12 @@ Relocate and ruin moves never leave the feasible set, so a layout whose box can 
 many copies move together is a dead end for them. `compress` takes a slice of width `ratio` x
 the box out of one axis at a random position (the copies beyond it shift in), which leaves
 overlaps, and `separate` resolves them: every colliding copy in turn moves to the pose of least
-weighted overlap inside the shrunk box, and the weights of pairs that keep colliding grow (guided
+weighted loss inside the shrunk box, and the weights of pairs that keep colliding grow (guided
 local search, as in sparrow). The overlap of a pair is its penetration depth, the distance from
 the moving copy's reference point to the boundary of the pair's no-fit polygon when it lies
-inside: the shortest translation that separates them, exact, and free with the NFP cache.
+inside: the shortest translation that separates them, exact, and free with the NFP cache; its
+loss is that depth shaped as sparrow shapes its overlap proxy (LOSS_EPS). The pose search runs
+in numba kernels (`_search_pose`) on NFPs packed once per moving item and rotation.
 A share of the compressions can also swap two large copies first (sparrow's disruption of its
 exploration phase; `SearchConfig.compress_swap`, off by default: it lost on P8 at 0.3).
 """
@@ -20,8 +22,10 @@ from typing import Callable
 
 import numba
 import numpy as np
+import shapely
 
 from hybridnest.constants import COLLISION_MARGIN
+from hybridnest.geometry import diameter
 from hybridnest.instance import Instance
 from hybridnest.layout import Layout, copy_boxes, layout_cost, rotated_box
 from hybridnest.nfp_cache import NFPCache
@@ -33,57 +37,175 @@ from .proposals import RotationProposal
 # GLS weights grown by M_u on colliding pairs and decayed by M_d (never below 1) on the others
 SEPARATE_STRIKES = 3
 SEPARATE_ROUNDS = 10
-WEIGHT_GROWTH = 1.2
+WEIGHT_GROWTH = (1.2, 2.0)   # sparrow's Algorithm 8: from 1.2 up to 2 with the pair's share of the worst loss
 WEIGHT_DECAY = 0.95
-BOX_SAMPLES = 40        # poses drawn uniformly in the box per copy move ...
-LOCAL_SAMPLES = 20      # ... and near the copy's current pose (LOCAL_SPREAD x the box size)
-LOCAL_SPREAD = 0.05
-REFINE_ROUNDS = 12      # coordinate descent after sampling, step halved when stuck
-REFINE_STEP = 0.01      # first step, x the box size
-REFINE_DIRECTIONS = np.array([[1, 0], [-1, 0], [0, 1], [0, -1]])   # the steps tried each round
+# sparrow's Algorithm 4 shapes a pair's loss: sqrt(overlap^2 + eps^2) x sqrt(sqrt(hull_a) sqrt(hull_b)),
+# eps LOSS_EPS x the larger diameter. A shallow overlap then costs about as much as any other (it is
+# no easier to resolve), and overlaps of large copies cost more than those of small ones, so small
+# copies give way. Without it strips of boards with integer sides stalled where two 6-wide boards
+# met in a 12-wide row (jakobs1 at 81.7 %, fixed at 85.9 % in 30 s)
+LOSS_EPS = 0.01
+PROGRESS = 0.98         # sparrow: only an overlap below 98 % of the best so far counts as progress
+BOX_SAMPLES = 50        # sparrow's Algorithm 6: poses drawn uniformly in the box per copy move ...
+FOCUS_SAMPLES = 25      # ... and with the reference point anywhere in the copy's own box around it
+DESCENTS = 3            # the best distinct samples refined by coordinate descent, then the best once more
+DISTINCT = 0.05         # samples closer than this x the copy's smaller box side are one sample
+# coordinate descent steps x the copy's smaller box side, (first, last): the refinement of the
+# DESCENTS samples, then the final one of their best (sparrow's consts.rs); a step grows x1.1
+# after a success and halves after a failure
+REFINE_STEPS = ((0.25, 0.02), (0.01, 0.001))
+STEP_SUCCESS, STEP_FAIL = 1.1, 0.5
+DESCENT_ROUNDS = 40     # a cap: with the steps above a descent ends after about 5-20 rounds
+# the 8 neighbours tried each round (sparrow draws one of its 4 axes a round; trying all at once
+# costs one batched evaluation)
+DESCENT_DIRECTIONS = np.array([[1, 0], [-1, 0], [0, 1], [0, -1], [1, 1], [-1, -1], [-1, 1], [1, -1]])
 ROTATE_SHARE = 0.25     # copy moves that also try one other rotation
 FIT_TRIES = 8           # rotations drawn for a copy that fits the shrunk box on none of its axes
 LARGE_SHARE = 0.75      # large copies: the biggest ones holding this share of the area
+
+
+@numba.njit(cache=True, inline="always")
+def _depth(px, py, edges, lo, hi, box):
+    """Penetration depth of (px, py) into the polygon of edges[lo:hi] (x0, y0, x1, y1; even-odd
+    rings) whose box is `box` ([x0, y0, x1, y1], both in the polygon's frame): the distance to
+    its boundary inside, 0 outside."""
+    if px <= box[0] or px >= box[2] or py <= box[1] or py >= box[3]:
+        return 0.0
+    inside = False
+    best = np.inf
+    for e in range(lo, hi):
+        ax, ay, bx, by = edges[e, 0], edges[e, 1], edges[e, 2], edges[e, 3]
+        if (ay > py) != (by > py) and ax + (py - ay) * (bx - ax) / (by - ay) > px:
+            inside = not inside
+        best = min(best, _point_segment_d2(px, py, ax, ay, bx, by))
+    return np.sqrt(best) if inside else 0.0
 
 
 @numba.njit(cache=True)
 def _depths(points, edges, first, group, shift, boxes):
     """(m, K) penetration depths of `points` into K no-fit polygons. Polygon k is the one of its
     group, group[k], translated by shift[k]: the edges of group g are edges[first[g]:first[g + 1]]
-    (x0, y0, x1, y1; even-odd rings); boxes[k] is polygon k's box, translated."""
+    and its box (untranslated) is boxes[g]."""
     m, K = points.shape[0], group.shape[0]
     out = np.zeros((m, K))
     for p in range(m):
         for k in range(K):
-            if (points[p, 0] <= boxes[k, 0] or points[p, 0] >= boxes[k, 2]
-                    or points[p, 1] <= boxes[k, 1] or points[p, 1] >= boxes[k, 3]):
-                continue
-            px, py = points[p, 0] - shift[k, 0], points[p, 1] - shift[k, 1]
-            inside = False
-            best = np.inf
-            for e in range(first[group[k]], first[group[k] + 1]):
-                ax, ay, bx, by = edges[e, 0], edges[e, 1], edges[e, 2], edges[e, 3]
-                if (ay > py) != (by > py) and ax + (py - ay) * (bx - ax) / (by - ay) > px:
-                    inside = not inside
-                best = min(best, _point_segment_d2(px, py, ax, ay, bx, by))
-            if inside:
-                out[p, k] = np.sqrt(best)
+            g = group[k]
+            out[p, k] = _depth(points[p, 0] - shift[k, 0], points[p, 1] - shift[k, 1], edges,
+                               first[g], first[g + 1], boxes[g])
     return out
 
 
+@numba.njit(cache=True)
+def _energy(px, py, edges, first, group, shift, boxes, weight, eps, touching, bound):
+    """Weighted loss of the moving copy at (px, py): the sum of weight[k] x sqrt(depth^2 + eps[k]^2)
+    over the polygons k it lies deeper than `touching` in (the scale of LOSS_EPS folded into the
+    weights); stops early once it reaches `bound` (then some value at least `bound`)."""
+    total = 0.0
+    for k in range(group.shape[0]):
+        g = group[k]
+        d = _depth(px - shift[k, 0], py - shift[k, 1], edges, first[g], first[g + 1], boxes[g])
+        if d > touching:
+            total += weight[k] * np.sqrt(d * d + eps[k] * eps[k])
+            if total >= bound:
+                return total
+    return total
+
+
+@numba.njit(cache=True)
+def _descend(x, y, e, step, limit, lo, hi, edges, first, group, shift, boxes, weight, eps, touching):
+    """Coordinate descent from (x, y) of weighted overlap e (sparrow's refine_coord_desc): each
+    round tries the 8 neighbours at the current step and moves to the best one if it is better
+    (the step grows by STEP_SUCCESS), else the step shrinks by STEP_FAIL; it ends at zero overlap,
+    a step below `limit` or after DESCENT_ROUNDS rounds."""
+    for _ in range(DESCENT_ROUNDS):
+        if e <= 0.0 or step < limit:
+            break
+        bx, by, be = x, y, e
+        for j in range(DESCENT_DIRECTIONS.shape[0]):
+            cx = min(max(x + DESCENT_DIRECTIONS[j, 0] * step, lo[0]), hi[0])
+            cy = min(max(y + DESCENT_DIRECTIONS[j, 1] * step, lo[1]), hi[1])
+            ce = _energy(cx, cy, edges, first, group, shift, boxes, weight, eps, touching, be)
+            if ce < be:
+                bx, by, be = cx, cy, ce
+        if be < e:
+            x, y, e = bx, by, be
+            step *= STEP_SUCCESS
+        else:
+            step *= STEP_FAIL
+    return x, y, e
+
+
+@numba.njit(cache=True)
+def _search_pose(samples, lo, hi, side, edges, first, group, shift, boxes, weight, eps, touching):
+    """sparrow's Algorithm 6 for one copy at one rotation: evaluate `samples` (translations), refine
+    the best DESCENTS of them no two closer than DISTINCT x `side` by coordinate descent, and their
+    best once more with finer steps. Returns (weighted overlap, x, y)."""
+    m = samples.shape[0]
+    e = np.empty(m)
+    for i in range(m):
+        e[i] = _energy(samples[i, 0], samples[i, 1], edges, first, group, shift, boxes, weight, eps, touching, np.inf)
+    order = np.argsort(e, kind="mergesort")
+    chosen = np.empty(DESCENTS, dtype=np.int64)
+    n = 0
+    apart = (DISTINCT * side) ** 2
+    for i in order:
+        ok = True
+        for j in range(n):
+            dx, dy = samples[i, 0] - samples[chosen[j], 0], samples[i, 1] - samples[chosen[j], 1]
+            if dx * dx + dy * dy < apart:
+                ok = False
+                break
+        if ok:
+            chosen[n] = i
+            n += 1
+            if n == DESCENTS:
+                break
+    (first_step, last_step), (fine_first, fine_last) = REFINE_STEPS
+    bx, by, be = samples[order[0], 0], samples[order[0], 1], e[order[0]]
+    for j in range(n):
+        i = chosen[j]
+        x, y, ej = _descend(samples[i, 0], samples[i, 1], e[i], first_step * side, last_step * side, lo, hi,
+                            edges, first, group, shift, boxes, weight, eps, touching)
+        if ej < be:
+            bx, by, be = x, y, ej
+    x, y, e_best = _descend(bx, by, be, fine_first * side, fine_last * side, lo, hi,
+                            edges, first, group, shift, boxes, weight, eps, touching)
+    return e_best, x, y
+
+
+def _loss_shape(inst: Instance) -> tuple[np.ndarray, np.ndarray]:
+    """(scale, eps), (n, n) over copies: a pair's loss is sqrt(depth^2 + eps^2) x scale (LOSS_EPS)."""
+    hull = np.sqrt([shapely.Polygon(it.outline).convex_hull.area for it in inst.items])
+    diam = np.array([diameter(np.asarray(it.outline)) for it in inst.items])
+    copies = inst.copies_array
+    scale, eps = np.sqrt(np.outer(hull, hull)), LOSS_EPS * np.maximum.outer(diam, diam)
+    return scale[copies][:, copies], eps[copies][:, copies]
+
+
 class Overlaps:
-    """Pairwise penetration depths of a (possibly overlapping) layout, and the weighted overlap
-    of candidate poses of one copy against all others."""
+    """Pair losses of a (possibly overlapping) layout (penetration depths shaped as LOSS_EPS
+    says), and the weighted loss of candidate poses of one copy against all others.
+
+    The no-fit polygons a pose search reads are packed once per (item, rotation) of the moving
+    copy, against every (item, rotation) the layout has held (`keys`); a copy's group in that
+    pack is the key of its own item and rotation (`copy_key`), so a search only gathers the
+    others' keys and translations."""
 
     def __init__(self, inst: Instance, cache: NFPCache, layout: Layout):
-        self.inst, self.cache, self.layout = inst, cache, layout
+        self.inst, self.cache = inst, cache
         # depths within the collision margin leave the true outlines apart: touching, not overlap
         self.touching = COLLISION_MARGIN * inst.length_scale
+        # in a canonical order, so the separations of one trajectory share their packs (NFPCache.packed)
+        held = sorted(set(zip(map(int, inst.copies), map(float, layout.rotation))))
+        self.keys: dict[tuple[int, float], int] = {k: i for i, k in enumerate(held)}
+        self.packs: dict[tuple[int, float], tuple] = {}
+        self.restore(layout, None)
         n = len(inst.copies)
-        self.depth = np.zeros((n, n))
         self.weight = np.ones((n, n))
+        self.scale, self.eps = _loss_shape(inst)
         # only pairs whose NFP can hold the copy's reference point can overlap; each pair once
-        # (depths are symmetric: NFP(B, A) = -NFP(A, B))
+        # (losses are symmetric: NFP(B, A) = -NFP(A, B))
         boxes, copies = copy_boxes(inst, layout), inst.copies_array
         for c in range(n - 1):
             rot, here = float(layout.rotation[c]), layout.translation[c]
@@ -91,47 +213,68 @@ class Overlaps:
             cols = cols[cache.may_reach(boxes[cols], copies[cols], rotated_box(inst, int(copies[c]), rot),
                                         int(copies[c]), np.tile(here, 2))]
             if len(cols):
-                self.depth[c, cols] = self.depths(self.target(c, rot, cols), here[None])[0, cols]
-        self.depth = np.maximum(self.depth, self.depth.T)
+                self.loss[c, cols] = self.losses(self.target(c, rot, cols), here[None], c)[0, cols]
+        self.loss = np.maximum(self.loss, self.loss.T)
+
+    def restore(self, layout: Layout, loss: np.ndarray | None) -> None:
+        """Take `layout` (and its pair losses; None: zeros, to be filled)."""
+        n = len(self.inst.copies)
+        self.layout = layout
+        self.loss = np.zeros((n, n)) if loss is None else loss
+        self.copy_key = np.array([self._key(int(k), float(r)) for k, r in zip(self.inst.copies, layout.rotation)],
+                                 dtype=np.int64)
+
+    def _key(self, item: int, rot: float) -> int:
+        return self.keys.setdefault((item, rot), len(self.keys))
+
+    def _pack(self, item: int, rot: float) -> tuple:
+        """(edges, first, boxes) of the NFPs of every key against `item` moving at `rot`."""
+        hit = self.packs.get((item, rot))
+        if hit is None or len(hit[2]) < len(self.keys):
+            hit = self.cache.packed(tuple(self.keys), item, rot)   # keys in index order
+            self.packs[(item, rot)] = hit
+        return hit
 
     def target(self, c: int, rot: float, cols: np.ndarray | None = None) -> tuple | None:
         """The no-fit polygons of copy c at rotation `rot` against the copies `cols` (default:
-        every other), packed for `depths` (built once per pose search, evaluated many times).
-        Copies of one item at one rotation share their NFP, looked up once."""
-        copies, lay = self.inst.copies_array, self.layout
+        every other), packed for the kernels: (edges, first, group, shift, boxes, cols)."""
         if cols is None:
-            cols = np.delete(np.arange(len(copies)), c)
+            cols = np.delete(np.arange(len(self.inst.copies)), c)
         if not len(cols):
             return None
-        item = copies[cols]
-        keys, group = np.unique(np.stack([item, lay.rotation[cols]]), axis=1, return_inverse=True)
-        nfps = [self.cache.oriented(int(k), float(r), int(copies[c]), rot) for k, r in keys.T]
-        first = np.concatenate([[0], np.cumsum([len(n.edges) for n in nfps])]).astype(np.int64)
-        shift = lay.translation[cols]
-        boxes = np.array([n.box for n in nfps])[group] + np.tile(shift, 2)
-        return np.vstack([n.edges for n in nfps]), first, group.astype(np.int64).ravel(), shift, boxes, cols
+        edges, first, boxes = self._pack(int(self.inst.copies[c]), rot)
+        return edges, first, self.copy_key[cols], self.layout.translation[cols], boxes, cols
 
     def depths(self, target: tuple | None, points: np.ndarray) -> np.ndarray:
-        """(m, n) depths of the target's copy at `points` into the target's copies (0 elsewhere)."""
+        """(m, n) penetration depths of the target's copy at `points` into the target's copies
+        (0 elsewhere and within touching)."""
         out = np.zeros((len(points), len(self.inst.copies)))
         if target is not None:
             *packed, cols = target
             out[:, cols] = _depths(np.ascontiguousarray(points, dtype=float), *packed)
         return np.where(out > self.touching, out, 0.0)
 
+    def losses(self, target: tuple | None, points: np.ndarray, c: int) -> np.ndarray:
+        """(m, n) pair losses (LOSS_EPS) of copy c, the target's, at `points`."""
+        d = self.depths(target, points)
+        return np.where(d > 0, np.sqrt(d ** 2 + self.eps[c] ** 2) * self.scale[c], 0.0)
+
     def total(self) -> float:
-        return float(np.triu(self.depth, 1).sum())
+        return float(np.triu(self.loss, 1).sum())
 
     def colliding(self) -> np.ndarray:
-        return np.flatnonzero((self.depth > 0).any(axis=1))
+        return np.flatnonzero((self.loss > 0).any(axis=1))
 
-    def place(self, c: int, rot: float, t: np.ndarray, depth_row: np.ndarray) -> None:
+    def place(self, c: int, rot: float, t: np.ndarray, loss_row: np.ndarray) -> None:
         self.layout.rotation[c], self.layout.translation[c] = rot, t
-        self.depth[c], self.depth[:, c] = depth_row, depth_row
+        self.copy_key[c] = self._key(int(self.inst.copies[c]), rot)
+        self.loss[c], self.loss[:, c] = loss_row, loss_row
 
     def reweigh(self) -> None:
-        hit = self.depth > 0
-        self.weight = np.where(hit, self.weight * WEIGHT_GROWTH, np.maximum(1.0, self.weight * WEIGHT_DECAY))
+        worst = self.loss.max()
+        low, high = WEIGHT_GROWTH
+        growth = low + (high - low) * self.loss / max(worst, 1e-300)
+        self.weight = np.where(self.loss > 0, self.weight * growth, np.maximum(1.0, self.weight * WEIGHT_DECAY))
 
 
 def _translation_range(inst: Instance, c: int, rot: float, box: np.ndarray) -> np.ndarray | None:
@@ -145,38 +288,27 @@ def _translation_range(inst: Instance, c: int, rot: float, box: np.ndarray) -> n
 
 
 def _best_pose(ov: Overlaps, c: int, rot: float, box: np.ndarray, rng: np.random.Generator):
-    """(weighted overlap, translation, depth row) of the best pose of copy c at rotation `rot`
-    inside `box`: the best of uniform and local samples, refined by coordinate descent."""
+    """(weighted loss, translation, loss row) of the best pose of copy c at rotation `rot`
+    inside `box` (sparrow's Algorithm 6, `_search_pose`): uniform samples in the box and focused
+    ones with the reference point anywhere in the copy's own box around where it is."""
     span = _translation_range(ov.inst, c, rot, box)
     if span is None:
         return None
     lo, hi = span[:2], span[2:]
-    size = box[2:] - box[:2]
+    own = rotated_box(ov.inst, int(ov.inst.copies[c]), rot)
+    extent = own[2:] - own[:2]
     here = np.clip(ov.layout.translation[c], lo, hi)
-    pts = np.vstack([here[None],
-                     lo + rng.random((BOX_SAMPLES, 2)) * (hi - lo),
-                     np.clip(here + rng.normal(0, LOCAL_SPREAD, (LOCAL_SAMPLES, 2)) * size, lo, hi)])
-    w, target = ov.weight[c], ov.target(c, rot)
-
-    def score(points):
-        d = ov.depths(target, points)
-        return d @ w, d
-
-    e, d = score(pts)
-    k = int(np.argmin(e))
-    best_e, best_t, best_d = float(e[k]), pts[k], d[k]
-    step = REFINE_STEP * size
-    for _ in range(REFINE_ROUNDS):
-        if best_e <= 0:
-            break
-        moves = np.clip(best_t + REFINE_DIRECTIONS * step, lo, hi)
-        e, d = score(moves)
-        k = int(np.argmin(e))
-        if e[k] < best_e:
-            best_e, best_t, best_d = float(e[k]), moves[k], d[k]
-        else:
-            step = step / 2
-    return best_e, best_t.copy(), best_d
+    samples = np.vstack([here[None],
+                         lo + rng.random((BOX_SAMPLES, 2)) * (hi - lo),
+                         np.clip(here + (rng.random((FOCUS_SAMPLES, 2)) - 0.5) * extent, lo, hi)])
+    target = ov.target(c, rot)
+    if target is None:
+        return 0.0, here.copy(), np.zeros(len(ov.inst.copies))
+    *packed, cols = target
+    e, x, y = _search_pose(samples, lo, hi, float(extent.min()), *packed, ov.weight[c, cols] * ov.scale[c, cols],
+                           ov.eps[c, cols], ov.touching)
+    t = np.array([x, y])
+    return e, t, ov.losses(target, t[None], c)[0]
 
 
 def separate(inst: Instance, cache: NFPCache, rotations: RotationProposal, layout: Layout,
@@ -214,17 +346,19 @@ def least_overlap(inst: Instance, cache: NFPCache, rotations: RotationProposal, 
         layout.rotation[c] = rot
         layout.translation[c] = np.clip(layout.translation[c], span[:2], span[2:])
     ov = Overlaps(inst, cache, layout)
-    best_total, best, best_depth = ov.total(), ov.layout.copy(), ov.depth.copy()
-    moves = 0
-    for _ in range(SEPARATE_STRIKES):
-        stale = 0
+    best_total, best, best_loss = ov.total(), ov.layout.copy(), ov.loss.copy()
+    moves = strikes = 0
+    # sparrow's Algorithm 9: a strike is `rounds` rounds without progress (an overlap below
+    # PROGRESS x the best); a strike that made progress over its start does not count
+    while strikes < SEPARATE_STRIKES:
+        stale, strike_start = 0, best_total
         while stale < rounds:
             if best_total <= 0:
                 return best, 0.0, moves
             if should_stop():
                 return best, best_total, moves
             for c in rng.permutation(ov.colliding()):
-                if not (ov.depth[c] > 0).any():   # freed by an earlier move of this round
+                if not (ov.loss[c] > 0).any():   # freed by an earlier move of this round
                     continue
                 rot = float(ov.layout.rotation[c])
                 found = _best_pose(ov, c, rot, box, rng)
@@ -236,14 +370,17 @@ def least_overlap(inst: Instance, cache: NFPCache, rotations: RotationProposal, 
                 moves += 1
                 if found is not None:
                     ov.place(c, rot, found[1], found[2])
-            ov.reweigh()
             total = ov.total()
+            ov.reweigh()
             if total < best_total * (1 - 1e-9):
-                best_total, best, best_depth, stale = total, ov.layout.copy(), ov.depth.copy(), 0
+                if total < PROGRESS * best_total:
+                    stale = 0
+                best_total, best, best_loss = total, ov.layout.copy(), ov.loss.copy()
             else:
                 stale += 1
+        strikes = strikes + 1 if best_total >= PROGRESS * strike_start else 0
         # the next strike starts from the least overlap, weights kept
-        ov.layout, ov.depth = best.copy(), best_depth.copy()
+        ov.restore(best.copy(), best_loss.copy())
     return best, max(best_total, 0.0), moves
 
 
