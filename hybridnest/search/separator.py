@@ -43,7 +43,7 @@ WEIGHT_DECAY = 0.95
 # eps LOSS_EPS x the larger diameter. A shallow overlap then costs about as much as any other (it is
 # no easier to resolve), and overlaps of large copies cost more than those of small ones, so small
 # copies give way. Without it strips of boards with integer sides stalled where two 6-wide boards
-# met in a 12-wide row (jakobs1 at 81.7 %, fixed at 85.9 % in 30 s)
+# met in a 12-wide row (jakobs1 at 81.7 %; with it 88.2 % in 60 s)
 LOSS_EPS = 0.01
 PROGRESS = 0.98         # sparrow: only an overlap below 98 % of the best so far counts as progress
 BOX_SAMPLES = 50        # sparrow's Algorithm 6: poses drawn uniformly in the box per copy move ...
@@ -56,10 +56,10 @@ DISTINCT = 0.05         # samples closer than this x the copy's smaller box side
 REFINE_STEPS = ((0.25, 0.02), (0.01, 0.001))
 STEP_SUCCESS, STEP_FAIL = 1.1, 0.5
 DESCENT_ROUNDS = 40     # a cap: with the steps above a descent ends after about 5-20 rounds
-# the 8 neighbours tried each round (sparrow draws one of its 4 axes a round; trying all at once
-# costs one batched evaluation)
+# the 8 neighbours tried each round (sparrow tries the 2 of one random axis a round)
 DESCENT_DIRECTIONS = np.array([[1, 0], [-1, 0], [0, 1], [0, -1], [1, 1], [-1, -1], [-1, 1], [1, -1]])
-ROTATE_SHARE = 0.25     # copy moves that also try one other rotation
+ROTATE_SHARE = 0.25     # copy moves that also try one other rotation, ...
+FEW_ROTATIONS = 4       # ... or every one, where an item has at most this many (ESICUP's 0/180 or quarter turns)
 FIT_TRIES = 8           # rotations drawn for a copy that fits the shrunk box on none of its axes
 LARGE_SHARE = 0.75      # large copies: the biggest ones holding this share of the area
 
@@ -362,9 +362,8 @@ def least_overlap(inst: Instance, cache: NFPCache, rotations: RotationProposal, 
                     continue
                 rot = float(ov.layout.rotation[c])
                 found = _best_pose(ov, c, rot, box, rng)
-                if rng.random() < ROTATE_SHARE:
-                    other = rotations.draw(inst.copies[c], rot, rng)
-                    alt = _best_pose(ov, c, other, box, rng) if other != rot else None
+                for other in _other_rotations(rotations, int(inst.copies[c]), rot, rng):
+                    alt = _best_pose(ov, c, other, box, rng)
                     if alt is not None and (found is None or alt[0] < found[0]):
                         found, rot = alt, other
                 moves += 1
@@ -382,6 +381,17 @@ def least_overlap(inst: Instance, cache: NFPCache, rotations: RotationProposal, 
         # the next strike starts from the least overlap, weights kept
         ov.restore(best.copy(), best_loss.copy())
     return best, max(best_total, 0.0), moves
+
+
+def _other_rotations(rotations: RotationProposal, k: int, rot: float, rng: np.random.Generator) -> list[float]:
+    """The rotations a move of a copy of item k tries besides its current one: every allowed one
+    where there are at most FEW_ROTATIONS (sparrow samples every orientation), else one drawn
+    ROTATE_SHARE of the time (a new angle costs its NFPs)."""
+    allowed = rotations.allowed[k]
+    if len(allowed) <= FEW_ROTATIONS:
+        return [float(a) for a in allowed if float(a) != rot]
+    other = rotations.draw(k, rot, rng) if rng.random() < ROTATE_SHARE else rot
+    return [other] if other != rot else []
 
 
 def shrinkable_axes(inst: Instance, box: np.ndarray) -> list[int]:
