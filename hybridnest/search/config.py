@@ -25,6 +25,7 @@ class SearchConfig:
     compress_ratio: float = 0.005   # the largest slice taken out, x the box (hybridnest/search/driver.py)
     compress_swap: float = 0.0      # compressions that first swap two large copies (lost on P8 at 0.3)
     strip_rounds: int = 30          # strip mode's separator: rounds without progress per strike (search/strip.py)
+    strip_share: float = 0.85       # strip mode's compress_share: the separator is its optimizer, as in sparrow
     keep_rotation: float = 0.35     # rotation proposals: keep, nudge by a few bins, take one of
     nudge_rotation: float = 0.2     # the item's own axes (min-area rectangle), reuse an angle
     aligned_rotation: float = 0.15  # whose NFPs are cached, or draw a fresh one (the rest)
@@ -57,6 +58,8 @@ class SearchConfig:
             raise ValueError(f"policy_server must be 'auto', 'on' or 'off', got {cfg.policy_server!r}")
         if not 0 <= cfg.final_share <= 1:
             raise ValueError(f"final_share must be in [0, 1], got {cfg.final_share!r}")
+        if not (0 <= cfg.compress_share <= 1 and 0 <= cfg.strip_share <= 1):
+            raise ValueError("compress_share and strip_share must be in [0, 1]")
         if not 0 <= cfg.aspect_starts <= 1 or cfg.aspect_max < 1 or not 0 <= cfg.lattice_starts <= 1:
             raise ValueError("aspect_starts and lattice_starts must be in [0, 1] and aspect_max >= 1")
         if not 0 <= cfg.policy_mix <= 1 or cfg.policy_temperature <= 0 or cfg.policy_episodes < 1:

@@ -174,20 +174,21 @@ def run_worker(inst: Instance, seed: int, worker: int, budget_s: float | None, m
         return ep.layout.moved(c, rot, p.translation), p.cost
 
     spent = {"s": 0.0, "moves": 0}   # by compressions
+    # strip mode's episodes follow one exploration trajectory each (hybridnest/search/strip.py):
+    # its attempts are slow, so the relocations in between do not use up the episode's patience
+    strip_mode = inst.panel.height is not None and cfg.compress_share > 0
+    share = cfg.strip_share if strip_mode else cfg.compress_share
 
     def wants_compression(ep: Episode) -> bool:
         """Compress while compressions took less than their share: of the time, or of the moves
         in a fixed-move (deterministic) run; not a layout compression found nothing to do in
         (a single copy, or a box the panel's minimum sizes pad anyway)."""
-        if cfg.compress_share <= 0 or ep.cost == ep.unshrinkable:
+        if share <= 0 or ep.cost == ep.unshrinkable:
             return False
         if moves is not None:
-            return spent["moves"] < cfg.compress_share * res.moves
-        return spent["s"] < cfg.compress_share * (time.perf_counter() - t0)
+            return spent["moves"] < share * res.moves
+        return spent["s"] < share * (time.perf_counter() - t0)
 
-    # strip mode's episodes follow one exploration trajectory each (hybridnest/search/strip.py):
-    # its attempts are slow, so the relocations in between do not use up the episode's patience
-    strip_mode = inst.panel.height is not None and cfg.compress_share > 0
     # the episodes advance in lock-step so the policy serves them with one forward pass
     episodes: list[Episode | None] = [None] * (cfg.policy_episodes if proposer else 1)
     while not out_of_budget():
