@@ -39,14 +39,16 @@ def test_strip_mode_minimizes_width_at_the_fixed_height(tmp_path):
     sol = solve(inst, moves=80, workers=1, seed=1)
     assert sol.problems() == [] and sol.height <= 45 + 1e-6
     assert sol.panel == pytest.approx((sol.width, 45))
-    # the same through the CLI flag, on a free kit; verify needs the same flag
+    # the same through the CLI flag, on a free kit; verify needs the same flag. The strip is taller
+    # than all four boards stacked (at most 140), so the layout cannot fill it and the occupancy
+    # over the strip differs from the one over the layout's own box
     path = tmp_path / "k.json"
     path.write_text(json.dumps(kit()))
     out = tmp_path / "s.json"
-    p = run_cli("solve", path, "--strip-height", 45, "--moves", 40, "--workers", 1, "--out", out, "--quiet")
+    p = run_cli("solve", path, "--strip-height", 200, "--moves", 40, "--workers", 1, "--out", out, "--quiet")
     assert p.returncode == 0, p.stderr
-    assert json.loads(out.read_text())["panel"][1] == 45
-    assert run_cli("verify", path, out, "--strip-height", 45).returncode == 0
+    assert json.loads(out.read_text())["panel"][1] == 200
+    assert run_cli("verify", path, out, "--strip-height", 200).returncode == 0
     assert run_cli("verify", path, out).returncode == 1   # without it the reported occupancy is wrong
 
 
