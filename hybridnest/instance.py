@@ -18,7 +18,7 @@ import shapely
 
 from .constants import DEFAULT_ROTATION_BINS
 from .errors import InputError
-from .geometry import Ring, diameter, oriented, rotate, self_crossing, signed_area
+from .geometry import Ring, convex_hull, diameter, oriented, rotate, self_crossing, signed_area
 from .panel import Panel
 
 NATIVE_KEYS = {"name", "units", "spacing", "rotation_bins", "items", "panel", "margin", "strip_height"}
@@ -76,10 +76,20 @@ class Instance:
         """layout.rotated_box's memo: (item, rotation) -> the turned outline's box."""
         return {}
 
+    @cached_property
+    def item_diameters(self) -> np.ndarray:
+        """Each item's diameter (its longest vertex-to-vertex distance)."""
+        return np.array([diameter(it.outline) for it in self.items])
+
+    @cached_property
+    def item_hull_areas(self) -> np.ndarray:
+        """The area of each item's convex hull."""
+        return np.array([signed_area(convex_hull(it.outline)) for it in self.items])
+
     @cached_property   # asked for by every placement check
     def length_scale(self) -> float:
         """An upper bound on any sensible layout's extent: the sum of copy diameters + spacing."""
-        return sum((diameter(it.outline) + self.spacing) * it.quantity for it in self.items)
+        return sum((float(d) + self.spacing) * it.quantity for d, it in zip(self.item_diameters, self.items))
 
     def allowed_rotations(self, k: int) -> np.ndarray:
         """Absolute angles (degrees) item k may take."""

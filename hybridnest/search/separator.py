@@ -22,10 +22,8 @@ from typing import Callable
 
 import numba
 import numpy as np
-import shapely
 
 from hybridnest.constants import COLLISION_MARGIN
-from hybridnest.geometry import diameter
 from hybridnest.instance import Instance
 from hybridnest.layout import Layout, copy_boxes, layout_cost, rotated_box
 from hybridnest.nfp_cache import NFPCache
@@ -176,8 +174,7 @@ def _search_pose(samples, lo, hi, side, edges, first, group, shift, boxes, weigh
 
 def _loss_shape(inst: Instance) -> tuple[np.ndarray, np.ndarray]:
     """(scale, eps), (n, n) over copies: a pair's loss is sqrt(depth^2 + eps^2) x scale (LOSS_EPS)."""
-    hull = np.sqrt([shapely.Polygon(it.outline).convex_hull.area for it in inst.items])
-    diam = np.array([diameter(np.asarray(it.outline)) for it in inst.items])
+    hull, diam = np.sqrt(inst.item_hull_areas), inst.item_diameters
     copies = inst.copies_array
     scale, eps = np.sqrt(np.outer(hull, hull)), LOSS_EPS * np.maximum.outer(diam, diam)
     return scale[copies][:, copies], eps[copies][:, copies]

@@ -22,7 +22,7 @@ import numpy as np
 from hybridnest.construct import construct
 from hybridnest.env import KitSource, LayoutView, rotation_bin
 from hybridnest.forbidden import best_placement
-from hybridnest.layout import layout_cost
+from hybridnest.layout import Layout, layout_cost
 from hybridnest.nfp_cache import NFPCache
 
 from .config import SearchConfig
@@ -31,6 +31,15 @@ from .proposals import RotationProposal, pick_copy
 
 SEARCH_TEACHER_S = 4.0   # search seconds per kit whose best layout teaches (one worker)
 DISPLACED = 32           # samples per best layout: one copy displaced each
+
+
+def _sample(view: LayoutView, cache: NFPCache, layout: Layout, c: int, k: int, target: np.ndarray,
+            progress: float, best: float) -> dict:
+    """The sample of moving copy c of `layout` by rotation bin k to `target`: the observation, the
+    ∂F tokens at the turned rotation and the index of the ∂F point nearest `target`."""
+    tokens, pts = view.boundary(cache, layout, c, view.target_rotation(layout, c, k))
+    nearest = int(np.argmin(np.hypot(*(pts - target).T)))
+    return {"obs": view.observe(layout, progress, best), "bound": tokens, "item": c, "rotation": k, "place": nearest}
 
 
 def heuristic_samples(kits: KitSource, count: int, seed: int, episode_moves: int = 40,
@@ -55,10 +64,8 @@ def heuristic_samples(kits: KitSource, count: int, seed: int, episode_moves: int
             if p is None:
                 continue
             if not improving_only or p.cost < cost * (1 - 1e-9):
-                tokens, pts = view.boundary(cache, layout, c, rot)
-                nearest = int(np.argmin(np.hypot(*(pts - p.translation).T)))
-                out.append({"obs": view.observe(layout, t / episode_moves, inst.total_area / best_cost),
-                            "bound": tokens, "item": c, "rotation": k, "place": nearest})
+                out.append(_sample(view, cache, layout, c, k, p.translation, t / episode_moves,
+                                   inst.total_area / best_cost))
             if p.cost <= cost * (1 + 1e-12):
                 layout = layout.copy()
                 layout.rotation[c], layout.translation[c], cost = rot, p.translation, p.cost
@@ -91,10 +98,8 @@ def search_samples(kits: KitSource, count: int, seed: int, improving_only: bool 
             if improving_only and layout_cost(inst, displaced) <= best_cost * (1 + 1e-9):
                 continue
             k = rotation_bin(away, float(best.rotation[c]))
-            tokens, pts = view.boundary(cache, displaced, c, view.target_rotation(displaced, c, k))
-            nearest = int(np.argmin(np.hypot(*(pts - best.translation[c]).T)))
-            out.append({"obs": view.observe(displaced, float(rng.random()), inst.total_area / best_cost),
-                        "bound": tokens, "item": c, "rotation": k, "place": nearest})
+            out.append(_sample(view, cache, displaced, c, k, best.translation[c], float(rng.random()),
+                               inst.total_area / best_cost))
             if len(out) >= count:
                 break
     return out
