@@ -4,20 +4,17 @@ layouts (seed §CORL: episodes start from random constructive layouts)."""
 
 from __future__ import annotations
 
-import math
 from typing import Callable, Iterable
 
 import numpy as np
 
-from .constants import COLLISION_MARGIN
 from .errors import InputError
 from .forbidden import best_placement
 from .instance import Instance
-from .layout import Layout, layout_cost, rotated_box
+from .layout import Layout
 from .nfp_cache import NFPCache
 
 CONSTRUCT_ATTEMPTS = 50
-SHELF_WIDTHS = 24   # row widths a least-cost shelf layout tries, geometric from one column to one row
 
 
 class NoLayout(InputError):
@@ -73,44 +70,3 @@ def construct(inst: Instance, cache: NFPCache, draw_rotation: RotationDraw,
         if should_stop is not None and should_stop():
             return None
     raise NoLayout(f"no layout of the kit within the panel bounds found in {CONSTRUCT_ATTEMPTS} attempts")
-
-
-def shelf_layout(inst: Instance, rotation: np.ndarray | None = None, aspect: float | None = None) -> Layout | None:
-    """A valid layout without a single no-fit polygon: each copy at `rotation` (default: its
-    item's first allowed angle), their boxes in rows (tallest first, so copies of one item share
-    rows), `spacing` plus the collision margin apart. The rows are about `aspect` times as wide
-    as the layout is tall, else as wide as the panel allows; with `aspect` None, of
-    SHELF_WIDTHS row widths from one row to one column, the one of least panel cost (with
-    spacing, a single row of same-height boards often has the least area). None where nothing
-    fits the panel. As the search's lattice starts (many copies of a few boards: a person's
-    rows and columns) and what a search hands out when its budget ends before its first
-    constructive layout."""
-    if rotation is None:
-        rotation = np.array([float(inst.allowed_rotations(k)[0]) for k in inst.copies])
-    rotation = np.array(rotation, dtype=np.float64)
-    boxes = np.array([rotated_box(inst, k, float(r)) for k, r in zip(inst.copies, rotation)])
-    size = boxes[:, 2:] - boxes[:, :2]
-    gap = inst.spacing + COLLISION_MARGIN * inst.length_scale
-    room_w = inst.panel.room(inst.margin)[0]
-    widest, one_row = float(size[:, 0].max()), float((size[:, 0] + gap).sum())
-    if aspect is None:
-        widths = list(np.geomspace(widest, one_row, SHELF_WIDTHS))
-    else:
-        widths = [max(widest, math.sqrt(float((size + gap).prod(axis=1).sum()) * aspect)), one_row]
-    order = np.argsort(-size[:, 1], kind="stable")
-    best, best_cost = None, math.inf
-    for row_width in widths:
-        translation = np.zeros((len(boxes), 2))
-        x = y = row_height = 0.0
-        for c in order:
-            if x > 0 and x + size[c, 0] > min(row_width, room_w) * (1 + 1e-12):
-                x, y, row_height = 0.0, y + row_height + gap, 0.0
-            translation[c] = (x - boxes[c, 0], y - boxes[c, 1])
-            x, row_height = x + size[c, 0] + gap, max(row_height, size[c, 1])
-        layout = Layout(rotation, translation)
-        cost = layout_cost(inst, layout)
-        if cost < best_cost:
-            best, best_cost = layout, cost
-            if aspect is not None:   # the aimed width when it fits, else the widest rows
-                break
-    return best

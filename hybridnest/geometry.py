@@ -94,6 +94,16 @@ def min_area_rect_angle(points: np.ndarray) -> float:
     return best_angle
 
 
+def axis_share(ring: Ring, tolerance_deg: float = 1.0) -> float:
+    """The share of the ring's perimeter on edges parallel to its minimum-area rectangle's sides
+    (1 for rectangles and L/U/notched boards, about 0 for discs and coastlines)."""
+    edges = np.roll(ring, -1, axis=0) - ring
+    lengths = np.hypot(edges[:, 0], edges[:, 1])
+    off = (np.degrees(np.arctan2(edges[:, 1], edges[:, 0])) + min_area_rect_angle(ring)) % 90.0
+    along = (off < tolerance_deg) | (off > 90.0 - tolerance_deg)
+    return float(lengths[along].sum() / max(lengths.sum(), 1e-300))
+
+
 def resample_ring(ring: Ring, n: int) -> np.ndarray:
     """`n` points spaced uniformly by arc length along the closed ring."""
     closed = np.vstack([ring, ring[:1]])

@@ -64,7 +64,8 @@ def test_final_phase_starts_every_episode_from_the_best(monkeypatch, final_share
     import hybridnest.search.driver as driver
 
     inst = load_instance(EXAMPLES / "pcb4.json")
-    cfg = SearchConfig(final_share=final_share, elite_rate=0.0, episode_patience=5, compress_share=0.0)
+    cfg = SearchConfig(final_share=final_share, elite_rate=0.0, episode_patience=5, compress_share=0.0,
+                       lattice_starts=0.0)   # every fresh start a construction
     warm = construct(inst, NFPCache(inst), RotationProposal(inst, cfg).draw, np.random.default_rng(1))
     built = []
     real = driver.construct
@@ -98,7 +99,7 @@ def test_aimed_starts_keep_the_box_shape():
 @pytest.mark.parametrize("name", ["pcb8", "holes", "quantities-spacing", "rot90"])
 def test_shelf_layout_is_valid_without_nfps(name):
     """The deadline's fallback: valid (spacing, rotations), in strip mode too."""
-    from hybridnest.construct import shelf_layout
+    from hybridnest.lattice import shelf_layout
     from hybridnest.instance import with_panel
     from hybridnest.panel import Panel
 
@@ -110,22 +111,16 @@ def test_shelf_layout_is_valid_without_nfps(name):
 
 
 def test_lattice_rows_of_many_copies():
-    """Rows of boxes at the items' own axes: valid when aimed at an aspect, and at the row width
-    of least cost, for 20 copies of a board plus 6 round ones, far tighter than the greedy."""
-    from hybridnest.construct import shelf_layout
+    """Rows of boxes along the items' own axes, for 20 copies of a board plus 6 round ones:
+    valid, at the row width of least cost far tighter than the greedy."""
+    from hybridnest.lattice import box_cell, lattice_layout
 
     board = [[0, 0], [50, 0], [50, 30], [0, 30]]
     disc = [[15 + 15 * np.cos(t), 15 + 15 * np.sin(t)] for t in np.linspace(0, 2 * np.pi, 32, endpoint=False)]
     inst = load_instance({"spacing": 2.0, "items": [{"outline": rotate(np.array(board, float), 30.0).tolist(),
                                                      "quantity": 20}, {"outline": disc, "quantity": 6}]})
     rotations = RotationProposal(inst, SearchConfig())
-    turn = [rotations.aligned[k][0] for k in range(len(inst.items))]
-    for aspect in (1.0, 2.0, 0.5):
-        layout = shelf_layout(inst, np.array([turn[k] for k in inst.copies]), aspect)
-        assert layout is not None and not layout_problems(inst, layout)
-        x0, y0, x1, y1 = bounding_box(inst, layout)
-        assert 0.6 * aspect < (x1 - x0) / (y1 - y0) < 1.6 * aspect
-    best = shelf_layout(inst, np.array([turn[k] for k in inst.copies]))
+    best = lattice_layout(inst, [[box_cell(inst, k, r) for r in rotations.aligned[k][:2]] for k in range(2)])
     assert not layout_problems(inst, best) and inst.total_area / layout_cost(inst, best) > 0.88
     greedy = construct(inst, NFPCache(inst), rotations.draw, np.random.default_rng(0))
     assert inst.total_area / layout_cost(inst, greedy) < 0.8

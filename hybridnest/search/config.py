@@ -26,6 +26,8 @@ class SearchConfig:
     compress_swap: float = 0.0      # compressions that first swap two large copies (lost on P8 at 0.3)
     strip_rounds: int = 30          # strip mode's separator: rounds without progress per strike (search/strip.py)
     strip_share: float = 0.85       # strip mode's compress_share: the separator is its optimizer, as in sparrow
+    quarter_turns: float = 0.75     # freely turning items with this share of their outline along their own
+                                    # axes (boards) take only quarter turns from them (geometry.axis_share)
     keep_rotation: float = 0.35     # rotation proposals: keep, nudge by a few bins, take one of
     nudge_rotation: float = 0.2     # the item's own axes (min-area rectangle), reuse an angle
     aligned_rotation: float = 0.15  # whose NFPs are cached, or draw a fresh one (the rest)

@@ -23,7 +23,8 @@ from typing import Callable
 import numpy as np
 
 from hybridnest.constants import DEBUG_CHECKS
-from hybridnest.construct import construct, shelf_layout
+from hybridnest.construct import construct
+from hybridnest.lattice import box_cell, lattice_cells, lattice_layout, shelf_layout
 from hybridnest.instance import Instance
 from hybridnest.layout import Layout, layout_cost
 from hybridnest.nfp_cache import NFPCache
@@ -132,16 +133,26 @@ def run_worker(inst: Instance, seed: int, worker: int, budget_s: float | None, m
     def in_final_phase() -> bool:
         return final_progress() is not None
 
+    cells: dict[int, list] = {}   # item -> its lattice cells (hybridnest/lattice.py), at first use
+
     def lattice_start() -> Layout | None:
-        """Rows of boxes along the items' own axes, each item's long side along x or y (drawn),
-        at the row width of least panel cost."""
-        turn = [rotations.aligned[k][int(rng.integers(min(2, len(rotations.aligned[k]))))]
-                for k in range(len(inst.items))]
-        return shelf_layout(inst, np.array([turn[k] for k in inst.copies]))
+        """Each item's copies on a lattice along its own axes, the blocks in shelves at the
+        width of least panel cost: worker 0's first from all of an item's cells, the others from
+        a random subset of them (other block shapes)."""
+        options = []
+        for k, it in enumerate(inst.items):
+            axes = rotations.aligned[k][:2]
+            if k not in cells:
+                cells[k] = (lattice_cells(inst, cache, k, axes) if it.quantity > 1 else []) + \
+                    [box_cell(inst, k, r) for r in axes]
+            some = rng.permutation(len(cells[k]))[:int(rng.integers(1, len(cells[k]) + 1))]
+            options.append(cells[k] if res.episodes == 0 and worker == 0 else [cells[k][i] for i in some])
+        return lattice_layout(inst, options)
 
     # the best episode of each kind of fresh start: lattice starts go on only while they pay
     # (rows of boxes suit boards, not coastlines), judged once each kind has ended an episode
     best_of_start = {"lattice": 0.0, "construct": 0.0}
+    repeated = any(it.quantity > 1 for it in inst.items)
 
     def lattice_pays() -> bool:
         lattice, greedy = best_of_start["lattice"], best_of_start["construct"]
@@ -149,13 +160,15 @@ def run_worker(inst: Instance, seed: int, worker: int, budget_s: float | None, m
 
     def begin() -> Episode | None:
         start = "elite"
+        # worker 0 starts from a lattice at once (a layout in a second), every worker where copies repeat
+        first_lattice = res.episodes == 0 and (worker == 0 or repeated)
         if len(elite) and in_final_phase():   # sparrow's compression phase: intensify the best
             layout = elite.best()[1].copy()
         elif len(elite) and rng.random() < cfg.elite_rate or (res.episodes == 0 and len(elite)):
             layout = elite.sample(rng)
-        elif cfg.lattice_starts and (res.episodes == 0 and worker == 0 or rng.random() < cfg.lattice_starts) \
+        elif cfg.lattice_starts and (first_lattice or rng.random() < cfg.lattice_starts) \
                 and lattice_pays() and (layout := lattice_start()) is not None:
-            start = "lattice"   # worker 0 starts from one at once: a layout in milliseconds whatever the kit
+            start = "lattice"
         else:
             start = "construct"
             aspect = cfg.aspect_max ** rng.random() if cfg.aspect_starts and rng.random() < cfg.aspect_starts else None

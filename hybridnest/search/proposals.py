@@ -14,7 +14,7 @@ import numpy as np
 
 from hybridnest.construct import insert_copies
 from hybridnest.forbidden import best_placement
-from hybridnest.geometry import min_area_rect_angle
+from hybridnest.geometry import axis_share, min_area_rect_angle
 from hybridnest.instance import Instance
 from hybridnest.layout import Layout, copy_boxes, rotated_box
 from hybridnest.nfp_cache import NFPCache
@@ -34,6 +34,9 @@ class RotationProposal:
         self.allowed = [inst.allowed_rotations(k) for k in range(len(inst.items))]
         self.used: list[list[float]] = [[] for _ in inst.items]
         self.aligned = [self._aligned(k) for k in range(len(inst.items))]
+        for k, it in enumerate(inst.items):   # boards turn by quarter turns on their own axes
+            if it.rotations is None and axis_share(it.outline) >= cfg.quarter_turns:
+                self.allowed[k] = np.array(self.aligned[k])
 
     def _aligned(self, k: int) -> list[float]:
         """The allowed angles nearest to the item's own axes (its minimum-area rectangle turned

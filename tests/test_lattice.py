@@ -1,0 +1,71 @@
+"""Lattice starts (hybridnest/lattice.py): the cells' lattices are the known densest ones where
+they are known, and every lattice layout is valid."""
+
+import math
+
+import numpy as np
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+from hybridnest import load_instance
+from hybridnest.geometry import axis_share, rotate
+from hybridnest.lattice import box_cell, lattice_cells, lattice_layout, shelf_layout
+from hybridnest.layout import layout_cost
+from hybridnest.nfp_cache import NFPCache
+from hybridnest.verify import layout_problems
+
+from conftest import star
+
+DISC = [[15 * math.cos(t), 15 * math.sin(t)] for t in np.linspace(0, 2 * math.pi, 64, endpoint=False)]
+U_BOARD = [[0, 0], [60, 0], [60, 30], [50, 30], [50, 10], [10, 10], [10, 30], [0, 30]]
+
+
+def kit(*items, spacing=0.0):
+    return load_instance({"spacing": spacing, "items": [{"outline": o, "quantity": q} for o, q in items]})
+
+
+def test_discs_lie_hex_packed_and_boards_in_rows_and_columns():
+    inst = kit((DISC, 20), ([[0, 0], [40, 0], [40, 25], [0, 25]], 12))
+    cache = NFPCache(inst)
+    disc = lattice_cells(inst, cache, 0, [0.0])[0]
+    # a 64-gon's hex lattice: pi / (2 sqrt 3) of the plane, times the polygon's share of its disc
+    hex_density = math.pi / (2 * math.sqrt(3)) * inst.items[0].area / (math.pi * 15 ** 2)
+    assert abs(disc.density(inst) - hex_density) < 2e-3 * hex_density
+    assert abs(disc.shift - disc.pitch / 2) < 1e-6 * disc.pitch
+    boards = lattice_cells(inst, cache, 1, [0.0, 90.0])
+    single = [c for c in boards if len(c.rotations) == 1][0]   # only the collision margin apart
+    assert single.density(inst) > 0.999 and single.shift == 0.0
+
+
+def test_u_boards_pair_back_to_back_denser_than_alone():
+    inst = kit((U_BOARD, 10), spacing=2.0)
+    cells = lattice_cells(inst, NFPCache(inst), 0, [0.0, 90.0])
+    single = max(c.density(inst) for c in cells if len(c.rotations) == 1)
+    assert len(cells[0].rotations) == 2 and cells[0].density(inst) > 1.3 * single
+
+
+def test_lattice_layouts_are_valid_and_beat_box_shelves_on_discs():
+    inst = kit((DISC, 30), (U_BOARD, 9), ([[0, 0], [40, 0], [40, 25], [0, 25]], 7), spacing=2.0)
+    cache = NFPCache(inst)
+    cells = [lattice_cells(inst, cache, k, [0.0, 90.0]) for k in range(len(inst.items))]
+    for choice in range(3):   # the densest cells and others
+        layout = lattice_layout(inst, [c[min(choice, len(c) - 1):] for c in cells])
+        assert layout is not None and not layout_problems(inst, layout)
+    discs = kit((DISC, 100), spacing=2.0)   # a strip of squares is nearly as good as a hex block
+    lattice = lattice_layout(discs, [lattice_cells(discs, NFPCache(discs), 0, [0.0])[:1]])
+    assert layout_cost(discs, lattice) < 0.97 * layout_cost(discs, shelf_layout(discs))
+
+
+@settings(max_examples=15, deadline=None)
+@given(st.integers(5, 14), st.integers(0, 10_000), st.integers(2, 9), st.floats(0.0, 2.0))
+def test_lattice_layouts_of_random_outlines_are_valid(n, seed, quantity, spacing):
+    inst = kit((star(n, seed).tolist(), quantity), (star(n, seed + 1).tolist(), 1), spacing=spacing)
+    cache = NFPCache(inst)
+    cells = [lattice_cells(inst, cache, k, [0.0, 90.0]) or [box_cell(inst, k, 0.0)] for k in range(2)]
+    layout = lattice_layout(inst, [c[seed % len(c):] for c in cells])
+    assert layout is not None and not layout_problems(inst, layout)
+
+
+def test_axis_share_tells_boards_from_discs_at_any_angle():
+    assert axis_share(rotate(np.array(U_BOARD, float), 17.0)) > 0.999
+    assert axis_share(np.array(DISC)) < 0.1
