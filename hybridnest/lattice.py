@@ -10,7 +10,7 @@ rows and columns. Cells of plain boxes (`box_cell`, no NFP at all) give the shel
 boxes the search hands out when its budget ends before anything else.
 
 `lattice_layout` lays each item's copies in rows of its cell up to a width and packs the items'
-blocks in shelves (tallest first), trying every block's own widths for the least panel cost.
+blocks in shelves (tallest first), trying shelf widths for the least panel cost.
 """
 
 from __future__ import annotations
@@ -29,6 +29,7 @@ from .layout import Layout, rotated_box
 from .panel import panel_cost
 from .nfp_cache import NFPCache
 
+SHELF_WIDTHS = 24     # shelf widths tried besides the blocks' own, geometric from one column to one row
 ROW_OFFSETS = 48      # offsets bx in [0, |a|) tried for the next row (even: the hex offset is one)
 PAIR_OFFSETS = 8      # poses of a pair's turned copy tried: its NFP's vertices of least pair box
 LATTICE_SLACK = 1e-7  # relative push off the NFP boundary a lattice step gets (float round-off)
@@ -200,14 +201,17 @@ def lattice_layout(inst: Instance, cells: Sequence[Sequence[Cell]]) -> Layout | 
     in shelves tallest first, `spacing` apart. At a shelf width each item takes the cell and
     row length whose block fits it in the least shelf area (width x block height); the width
     is the one of least panel cost among every block's own widths (a block filling its shelf
-    wastes nothing at its side) that the panel admits. None where nothing fits."""
+    wastes nothing at its side) and SHELF_WIDTHS from one column to one row (blocks side by
+    side), where the panel admits it. None where nothing fits."""
     gap = _gap(inst)
     room_w = inst.panel.room(inst.margin)[0]
     items = [k for k, it in enumerate(inst.items) if it.quantity]
     shapes = {k: [s for cell in cells[k] for s in _shapes(cell, inst.items[k].quantity)] for k in items}
     sizes = {k: np.array([s[2][2:] - s[2][:2] for s in shapes[k]]) for k in items}
     narrowest = max(float(sizes[k][:, 0].min()) for k in items)
-    widths = np.unique(np.concatenate([sizes[k][:, 0] for k in items] + [[narrowest]]))
+    one_row = sum(float(sizes[k][:, 0].max()) + gap for k in items)
+    widths = np.unique(np.concatenate([sizes[k][:, 0] for k in items] +
+                                      [np.geomspace(narrowest, max(one_row, narrowest), SHELF_WIDTHS)]))
     best, best_cost = None, math.inf
     for width in widths:
         width = min(float(width), room_w)
