@@ -6,7 +6,7 @@ second per worker, NFPs computed, the largest resident memory of any of its proc
 final occupancy and the time its anytime history (solution stats) first came within 1 % of it.
 The last column is the reference: a move's cost at n copies against that at 24.
 
-    python scripts/bench_scaling.py [--budget 30] [--workers 2] [--copies 8,24,48,96,200,400]
+    python scripts/bench_scaling.py [--budget 30] [--workers 2] [--copies 8,24,48,96,200,400] [--config C]
 """
 
 from __future__ import annotations
@@ -36,12 +36,12 @@ def kit(copies: int) -> dict:
         {"id": "round", "outline": circle(30.0), "quantity": rounds}]}
 
 
-def run(copies: int, budget: float, workers: int, folder: Path) -> dict:
+def run(copies: int, budget: float, workers: int, folder: Path, config: str | None = None) -> dict:
     path = folder / f"boards{copies}.json"
     path.write_text(json.dumps(kit(copies)))
     out = folder / f"boards{copies}.solution.json"
     solve = [sys.executable, "-m", "hybridnest", "solve", str(path), "--budget", f"{budget:g}",
-             "--workers", str(workers), "--out", str(out), "--quiet"]
+             "--workers", str(workers), "--out", str(out), "--quiet"] + (["--config", config] if config else [])
     p = subprocess.run([sys.executable, "-c", MEASURED, *solve], capture_output=True, text=True)
     if p.returncode != 0:
         raise SystemExit(f"{copies} copies: {p.stderr.strip()[-400:]}")
@@ -58,13 +58,14 @@ def main() -> None:
     ap.add_argument("--budget", type=float, default=30.0)
     ap.add_argument("--workers", type=int, default=2)
     ap.add_argument("--copies", default="8,24,48,96,200,400")
+    ap.add_argument("--config", help="search options as JSON, passed to every solve")
     opts = ap.parse_args()
     rows = []
     print("| copies | moves/s per worker | NFPs computed | max RSS | occupancy | within 1 % of it | move cost vs 24 |")
     print("|---:|---:|---:|---:|---:|---:|---:|")
     with tempfile.TemporaryDirectory() as d:
         for n in (int(c) for c in opts.copies.split(",")):
-            r = run(n, opts.budget, opts.workers, Path(d))
+            r = run(n, opts.budget, opts.workers, Path(d), opts.config)
             rows.append(r)
             ref = next((x["moves_s"] for x in rows if x["copies"] == 24), None)
             ratio = f"x{ref / r['moves_s']:.2f}" if ref else ""
