@@ -38,7 +38,9 @@ LATTICE_SLACK = 1e-7  # relative push off the NFP boundary a lattice step gets (
 @dataclass(frozen=True)
 class Cell:
     """One or two copies of `item` (`rotations`, `offsets` within the cell) and the lattice
-    steps a = (pitch, 0), b = (shift, rise); `box`: the members' outlines' box in the cell."""
+    steps a = (pitch, 0), b = (shift, rise); `box`: the members' outlines' box in the cell. With
+    `zigzag` the rows shift by +shift and -shift in turn (both clear): a block's sides stay
+    straight where a sheared lattice's would drift by a pitch."""
     item: int
     rotations: tuple[float, ...]
     offsets: np.ndarray
@@ -46,6 +48,7 @@ class Cell:
     shift: float
     rise: float
     box: np.ndarray
+    zigzag: bool = False
 
     def density(self, inst: Instance) -> float:
         """The item's area per lattice area."""
@@ -112,7 +115,12 @@ def _lattice(inst: Instance, cache: NFPCache, k: int, rotations: tuple[float, ..
         best = (float(shift), float(rise))
     if best is None:
         return None
-    return Cell(k, rotations, offsets, float(pitch), best[0], best[1], _cell_box(inst, k, rotations, offsets))
+    shift, rise = best
+    m = np.arange(-2 * reach, 2 * reach + 1)
+    zigzag = 0 < shift < pitch / 2 * (1 - 1e-9) or pitch / 2 * (1 + 1e-9) < shift   # else the same rows
+    for dx, rows in ((-shift, 1), (0.0, 2), (shift, 3), (-shift, 3)):   # every row pair of a zigzag
+        zigzag = zigzag and not shapely.contains_xy(overlap, dx + m * pitch, np.full(len(m), rows * rise)).any()
+    return Cell(k, rotations, offsets, float(pitch), shift, rise, _cell_box(inst, k, rotations, offsets), zigzag)
 
 
 def _turned(inst: Instance, k: int, rotation: float) -> float | None:
@@ -147,12 +155,14 @@ def lattice_cells(inst: Instance, cache: NFPCache, k: int, rotations: Sequence[f
 
 
 def _rows(cell: Cell, count: int, cols: int) -> tuple[np.ndarray, np.ndarray]:
-    """Each row's x offset (its lattice shift, wrapped into one pitch) and number of cells."""
+    """Each row's x offset (its lattice shift, in turn or wrapped into one pitch) and number of
+    cells."""
     cells = -(-count // len(cell.rotations))
     rows = -(-cells // cols)
     lengths = np.full(rows, cols)
     lengths[-1] = cells - (rows - 1) * cols
-    return (np.arange(rows) * cell.shift) % cell.pitch, lengths
+    shifts = (np.arange(rows) % 2) * cell.shift if cell.zigzag else (np.arange(rows) * cell.shift) % cell.pitch
+    return shifts, lengths
 
 
 def _block_box(cell: Cell, count: int, cols: int) -> np.ndarray:

@@ -37,6 +37,18 @@ def test_discs_lie_hex_packed_and_boards_in_rows_and_columns():
     assert single.density(inst) > 0.999 and single.shift == 0.0
 
 
+def test_zigzag_rows_keep_a_block_straight_and_valid():
+    """Pairs of discs lie a quarter pitch apart row to row; rows shifted by +shift, -shift in
+    turn stay within one shift of the block's side, and no copy overlaps."""
+    inst = kit((DISC, 40), spacing=1.0)
+    zigzag = [c for c in lattice_cells(inst, NFPCache(inst), 0, [0.0, 90.0]) if c.zigzag]
+    assert zigzag
+    layout = lattice_layout(inst, [zigzag[:1]])
+    assert not layout_problems(inst, layout)
+    firsts = layout.translation[::2][:, 0]   # each pair cell's first disc
+    assert np.ptp(firsts[firsts < zigzag[0].pitch]) <= zigzag[0].shift * (1 + 1e-9)
+
+
 def test_u_boards_pair_back_to_back_denser_than_alone():
     inst = kit((U_BOARD, 10), spacing=2.0)
     cells = lattice_cells(inst, NFPCache(inst), 0, [0.0, 90.0])
