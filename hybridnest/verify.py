@@ -201,13 +201,13 @@ def placement_problem(inst: Instance, layout: Layout, c: int, rot: float, t: np.
     tol = VERIFY_TOLERANCE * inst.length_scale
     moving = [rotate(r, rot) + t for r in items[copies[c]].rings]
     lo, hi = moving[0].min(axis=0) - inst.spacing, moving[0].max(axis=0) + inst.spacing
-    for j in range(len(copies)):
-        if j == c or (present is not None and not present[j]):
-            continue
-        fixed = placed_rings(inst, layout, j)
-        if (fixed[0].min(axis=0) > hi).any() or (fixed[0].max(axis=0) < lo).any():
-            continue
-        why = pair_problem(fixed, moving, inst.spacing, tol)
+    boxes = copy_boxes(inst, layout)   # from memoized turned boxes: only copies near c turn their rings
+    near = (boxes[:, :2] <= hi).all(axis=1) & (boxes[:, 2:] >= lo).all(axis=1)
+    near[c] = False
+    if present is not None:
+        near &= present
+    for j in np.flatnonzero(near):
+        why = pair_problem(placed_rings(inst, layout, int(j)), moving, inst.spacing, tol)
         if why:
             return why
     return None
