@@ -19,7 +19,7 @@ import math
 import numpy as np
 
 from .errors import InputError, SolutionMismatch
-from .geometry import Ring, rotate, signed_area
+from .geometry import Ring, angle_gaps, rotate, signed_area
 from .instance import Instance
 from .layout import Layout
 from .solution import Solution
@@ -81,7 +81,7 @@ def fit_ring(item: Ring, board: Ring) -> tuple[float, np.ndarray, float]:
             on_board = _nearest_on(placed, board)
             on_item = rotate(_nearest_on(board, placed) - t, -angle)   # back in the item's axes
             new_angle, new_t = _kabsch(np.vstack([item, on_item]), np.vstack([on_board, board]))
-            done = abs((new_angle - angle + 180.0) % 360.0 - 180.0) < 1e-10 and np.abs(new_t - t).max() < 1e-10
+            done = angle_gaps(new_angle, angle) < 1e-10 and np.abs(new_t - t).max() < 1e-10
             angle, t = new_angle, new_t
             if done:
                 break

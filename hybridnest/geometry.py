@@ -94,6 +94,11 @@ def min_area_rect_angle(points: np.ndarray) -> float:
     return best_angle
 
 
+def angle_gaps(angles, target: float) -> np.ndarray:
+    """The angular distances (degrees, 0 to 180) between each of `angles` and `target`."""
+    return np.abs((np.asarray(angles, dtype=np.float64) - target + 180.0) % 360.0 - 180.0)
+
+
 def axis_share(ring: Ring, tolerance_deg: float = 1.0) -> float:
     """The share of the ring's perimeter on edges parallel to its minimum-area rectangle's sides
     (1 for rectangles and L/U/notched boards, about 0 for discs and coastlines)."""

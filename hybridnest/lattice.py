@@ -17,13 +17,13 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
-from typing import Sequence
+from typing import Callable, Sequence
 
 import numpy as np
 import shapely
 
 from .constants import COLLISION_MARGIN
-from .geometry import Ring, signed_area
+from .geometry import Ring, angle_gaps, signed_area
 from .instance import Instance
 from .layout import Layout, rotated_box
 from .panel import panel_cost
@@ -90,12 +90,12 @@ def _first_free(region: shapely.Geometry, origin: tuple[float, float], direction
     return min(starts, default=math.inf)
 
 
-def _lattice(inst: Instance, cache: NFPCache, k: int, rotations: tuple[float, ...],
-             offsets: np.ndarray) -> Cell | None:
-    """The cell's densest lattice with a along x (None where the rays find no free point)."""
-    overlap = shapely.union_all([
-        shapely.affinity.translate(_region(cache.oriented(k, ri, k, rj).rings), *(oi - oj))
-        for ri, oi in zip(rotations, offsets) for rj, oj in zip(rotations, offsets)])
+def _lattice(inst: Instance, region: Callable[[float, float], shapely.Geometry], k: int,
+             rotations: tuple[float, ...], offsets: np.ndarray) -> Cell | None:
+    """The cell's densest lattice with a along x (None where the rays find no free point);
+    `region(ri, rj)`: the item's NFP at rotation ri for its copy at rj, as a shapely region."""
+    overlap = shapely.union_all([shapely.affinity.translate(region(ri, rj), *(oi - oj))
+                                 for ri, oi in zip(rotations, offsets) for rj, oj in zip(rotations, offsets)])
     x0, y0, x1, y1 = overlap.bounds
     slack = LATTICE_SLACK * inst.length_scale
     pitch = _first_free(overlap, (0.0, 0.0), (1.0, 0.0), 2 * (x1 - x0) + 1) + slack
@@ -103,42 +103,50 @@ def _lattice(inst: Instance, cache: NFPCache, k: int, rotations: tuple[float, ..
         return None
     reach = int(math.ceil((x1 - x0) / pitch)) + 1
     row = shapely.union_all([shapely.affinity.translate(overlap, m * pitch, 0.0) for m in range(-reach, reach + 1)])
+    m = np.arange(-2 * reach, 2 * reach + 1)
+
+    def clear(dx: float, y: float) -> bool:
+        """Does a row offset by dx at height y clear the row at 0?"""
+        return not shapely.contains_xy(overlap, dx + m * pitch, np.full(len(m), y)).any()
+
     best = None
     for shift in np.arange(ROW_OFFSETS) * (pitch / ROW_OFFSETS):
         rise = _first_free(row, (float(shift), 0.0), (0.0, 1.0), 2 * (y1 - y0) + 1) + slack
         if not math.isfinite(rise) or (best is not None and rise >= best[1] * (1 - 1e-9)):
             continue
-        # the row after next must clear the row too (b finds only the next row clear)
-        m = np.arange(-2 * reach, 2 * reach + 1)
-        if shapely.contains_xy(overlap, 2 * shift + m * pitch, np.full(len(m), 2 * rise)).any():
-            continue
-        best = (float(shift), float(rise))
+        if clear(2 * shift, 2 * rise):   # the row after next too (b finds only the next row clear)
+            best = (float(shift), float(rise))
     if best is None:
         return None
     shift, rise = best
-    m = np.arange(-2 * reach, 2 * reach + 1)
-    zigzag = 0 < shift < pitch / 2 * (1 - 1e-9) or pitch / 2 * (1 + 1e-9) < shift   # else the same rows
-    for dx, rows in ((-shift, 1), (0.0, 2), (shift, 3), (-shift, 3)):   # every row pair of a zigzag
-        zigzag = zigzag and not shapely.contains_xy(overlap, dx + m * pitch, np.full(len(m), rows * rise)).any()
+    zigzag = (0 < shift < pitch / 2 * (1 - 1e-9) or pitch / 2 * (1 + 1e-9) < shift) and \
+        all(clear(dx, rows * rise) for dx, rows in ((-shift, 1), (0.0, 2), (shift, 3), (-shift, 3)))   # else the same rows
     return Cell(k, rotations, offsets, float(pitch), shift, rise, _cell_box(inst, k, rotations, offsets), zigzag)
 
 
 def _turned(inst: Instance, k: int, rotation: float) -> float | None:
     """The allowed angle of item k half a turn from `rotation`, None if it may not take it."""
     allowed = inst.allowed_rotations(k)
-    target = (rotation + 180.0) % 360.0
-    i = int(np.argmin(np.abs((allowed - target + 180.0) % 360.0 - 180.0)))
-    return float(allowed[i]) if abs((allowed[i] - target + 180.0) % 360.0 - 180.0) < 1e-6 else None
+    gaps = angle_gaps(allowed, rotation + 180.0)
+    i = int(np.argmin(gaps))
+    return float(allowed[i]) if gaps[i] < 1e-6 else None
 
 
 def lattice_cells(inst: Instance, cache: NFPCache, k: int, rotations: Sequence[float]) -> list[Cell]:
     """Item k's lattices at each of `rotations` (its own axes, say), single copies and pairs with
     the second copy turned by half a turn at the PAIR_OFFSETS poses of least pair box; densest
     first. Reads only the item's NFPs with itself."""
+    regions: dict[tuple[float, float], shapely.Geometry] = {}
+
+    def region(ri: float, rj: float) -> shapely.Geometry:   # every pair pose reads the same four
+        if (ri, rj) not in regions:
+            regions[ri, rj] = _region(cache.oriented(k, ri, k, rj).rings)
+        return regions[ri, rj]
+
     cells = []
     for r in rotations:
         r = float(r)
-        single = _lattice(inst, cache, k, (r,), np.zeros((1, 2)))
+        single = _lattice(inst, region, k, (r,), np.zeros((1, 2)))
         if single is not None:
             cells.append(single)
         t = _turned(inst, k, r)
@@ -148,7 +156,7 @@ def lattice_cells(inst: Instance, cache: NFPCache, k: int, rotations: Sequence[f
         poses = np.vstack([ring for ring in cache.oriented(k, r, k, t).rings if signed_area(ring) > 0])
         pair_box = np.prod(np.maximum(a[2:], b[2:] + poses) - np.minimum(a[:2], b[:2] + poses), axis=1)
         for i in np.argsort(pair_box, kind="stable")[:PAIR_OFFSETS]:
-            pair = _lattice(inst, cache, k, (r, t), np.vstack([np.zeros(2), poses[i]]))
+            pair = _lattice(inst, region, k, (r, t), np.vstack([np.zeros(2), poses[i]]))
             if pair is not None:
                 cells.append(pair)
     return sorted(cells, key=lambda c: -c.density(inst))

@@ -14,7 +14,7 @@ import numpy as np
 
 from hybridnest.construct import insert_copies
 from hybridnest.forbidden import best_placement
-from hybridnest.geometry import axis_share, min_area_rect_angle
+from hybridnest.geometry import angle_gaps, axis_share, min_area_rect_angle
 from hybridnest.instance import Instance
 from hybridnest.layout import Layout, copy_boxes, rotated_box
 from hybridnest.nfp_cache import NFPCache
@@ -45,8 +45,7 @@ class RotationProposal:
         allowed = self.allowed[k]
         out = []
         for q in range(4):
-            gap = np.abs((allowed - (base + 90.0 * q) + 180.0) % 360.0 - 180.0)
-            a = float(allowed[int(np.argmin(gap))])
+            a = float(allowed[int(np.argmin(angle_gaps(allowed, base + 90.0 * q)))])
             if a not in out:
                 out.append(a)
         return out
@@ -60,7 +59,7 @@ class RotationProposal:
         if not self.explore and self.used[k]:
             return self.used[k][int(rng.integers(len(self.used[k])))]
         if current is not None and u < cfg.nudge_rotation and len(allowed) > 1:
-            i = int(np.argmin(np.abs((allowed - current + 180.0) % 360.0 - 180.0)))
+            i = int(np.argmin(angle_gaps(allowed, current)))
             step = int(rng.integers(1, cfg.nudge_bins + 1)) * (1 if rng.random() < 0.5 else -1)
             return self._remember(k, float(allowed[(i + step) % len(allowed)]))
         u -= cfg.nudge_rotation
