@@ -154,3 +154,31 @@ def test_pose_search_kernel_scores_the_pose_it_returns_and_stays_in_the_box():
         assert abs(e - row @ ov.weight[c]) <= 1e-9 * max(1.0, e)
         here = ov.losses(ov.target(c, rot), piled.translation[c][None], c)[0] @ ov.weight[c]
         assert e <= here + 1e-9   # never worse than staying (the current pose is a sample)
+
+
+def test_pose_grid_reads_every_polygon_that_overlaps_a_pose():
+    # the kernels' energy on the grid of NFP boxes equals the weighted sum over all copies,
+    # at random poses anywhere in the range and on the grid's cell edges
+    from hybridnest.search.separator import _energy, _grid
+
+    inst, cache, rotations, rng, feasible = constructed(
+        {"items": [{"outline": star(12, 7).tolist(), "quantity": 40},
+                   {"outline": star(7, 8).tolist(), "quantity": 20}]}, 4)
+    piled = feasible.copy()
+    piled.translation = feasible.translation * 0.7
+    ov = Overlaps(inst, cache, piled)
+    ov.weight = 1.0 + rng.random(ov.weight.shape)
+    box = bounding_box(inst, piled)
+    for c in (0, 45):
+        rot = float(piled.rotation[c])
+        *packed, cols = ov.target(c, rot)
+        lo, hi = box[:2], box[2:]
+        grid = _grid(lo, hi, *packed[2:4], packed[4])
+        origin = grid[0]
+        pts = np.vstack([lo + rng.random((300, 2)) * (hi - lo),
+                         lo + np.floor(rng.random((50, 2)) * 5) * origin[2]])   # cell corners
+        want = ov.losses(ov.target(c, rot), pts, c) @ ov.weight[c]
+        got = [_energy(x, y, grid, *packed, ov.weight[c, cols] * ov.scale[c, cols], ov.eps[c, cols],
+                       ov.touching, np.inf) for x, y in pts]
+        assert (want > 0).sum() > 20
+        np.testing.assert_allclose(got, want, rtol=1e-9, atol=1e-12)

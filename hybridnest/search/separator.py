@@ -10,7 +10,8 @@ local search, as in sparrow). The overlap of a pair is its penetration depth, th
 the moving copy's reference point to the boundary of the pair's no-fit polygon when it lies
 inside: the shortest translation that separates them, exact, and free with the NFP cache; its
 loss is that depth shaped as sparrow shapes its overlap proxy (LOSS_EPS). The pose search runs
-in numba kernels (`_search_pose`) on NFPs packed once per moving item and rotation.
+in numba kernels (`_search_pose`) on NFPs packed once per moving item and rotation, each pose
+reading only the NFPs whose boxes hold it (`_grid`), so its cost follows the copy's neighbourhood.
 A share of the compressions can also swap two large copies first (sparrow's disruption of its
 exploration phase; `SearchConfig.compress_swap`, off by default: it lost on P8 at 0.3).
 """
@@ -95,12 +96,58 @@ def _depths(points, edges, first, group, shift, boxes):
 
 
 @numba.njit(cache=True)
-def _energy(px, py, edges, first, group, shift, boxes, weight, eps, touching, bound):
-    """Weighted loss of the moving copy at (px, py): the sum of weight[k] x sqrt(depth^2 + eps[k]^2)
-    over the polygons k it lies deeper than `touching` in (the scale of LOSS_EPS folded into the
-    weights); stops early once it reaches `bound` (then some value at least `bound`)."""
+def _grid(lo, hi, group, shift, boxes):
+    """A uniform grid over the translations [lo, hi] listing, per cell, the polygons whose box
+    reaches into it, in increasing order (so a sum over a cell's list adds the same nonzero terms
+    in the same order as one over every polygon): (origin and cell side [x0, y0, side], columns,
+    rows, CSR start per cell, polygon indices). About one cell per polygon, so a pose reads the
+    few polygons near it, not all of them: the pose search's cost follows the neighbourhood."""
+    K = group.shape[0]
+    w, h = hi[0] - lo[0], hi[1] - lo[1]
+    side = max(np.sqrt(w * h / max(K, 1)), max(w, h) / max(K, 1), 1e-12)
+    nx, ny = int(w / side) + 1, int(h / side) + 1
+    span = np.empty((K, 4), dtype=np.int64)
+    count = np.zeros(nx * ny + 1, dtype=np.int64)
+    for k in range(K):
+        g = group[k]
+        x0, y0 = boxes[g, 0] + shift[k, 0], boxes[g, 1] + shift[k, 1]
+        x1, y1 = boxes[g, 2] + shift[k, 0], boxes[g, 3] + shift[k, 1]
+        if x1 < lo[0] or x0 > hi[0] or y1 < lo[1] or y0 > hi[1]:
+            span[k, 0] = -1
+            continue
+        span[k, 0] = min(max(int((x0 - lo[0]) / side), 0), nx - 1)
+        span[k, 1] = min(max(int((x1 - lo[0]) / side), 0), nx - 1)
+        span[k, 2] = min(max(int((y0 - lo[1]) / side), 0), ny - 1)
+        span[k, 3] = min(max(int((y1 - lo[1]) / side), 0), ny - 1)
+        for iy in range(span[k, 2], span[k, 3] + 1):
+            for ix in range(span[k, 0], span[k, 1] + 1):
+                count[iy * nx + ix + 1] += 1
+    start = np.cumsum(count)
+    fill = start[:-1].copy()
+    members = np.empty(start[-1], dtype=np.int64)
+    for k in range(K):
+        if span[k, 0] < 0:
+            continue
+        for iy in range(span[k, 2], span[k, 3] + 1):
+            for ix in range(span[k, 0], span[k, 1] + 1):
+                members[fill[iy * nx + ix]] = k
+                fill[iy * nx + ix] += 1
+    return np.array([lo[0], lo[1], side]), nx, ny, start, members
+
+
+@numba.njit(cache=True)
+def _energy(px, py, grid, edges, first, group, shift, boxes, weight, eps, touching, bound):
+    """Weighted loss of the moving copy at (px, py) inside the grid's range: the sum of weight[k]
+    x sqrt(depth^2 + eps[k]^2) over the polygons k it lies deeper than `touching` in (the scale
+    of LOSS_EPS folded into the weights); stops early once it reaches `bound` (then some value
+    at least `bound`)."""
+    origin, nx, ny, start, members = grid
+    ix = min(max(int((px - origin[0]) / origin[2]), 0), nx - 1)
+    iy = min(max(int((py - origin[1]) / origin[2]), 0), ny - 1)
+    cell = iy * nx + ix
     total = 0.0
-    for k in range(group.shape[0]):
+    for m in range(start[cell], start[cell + 1]):
+        k = members[m]
         g = group[k]
         d = _depth(px - shift[k, 0], py - shift[k, 1], edges, first[g], first[g + 1], boxes[g])
         if d > touching:
@@ -111,7 +158,7 @@ def _energy(px, py, edges, first, group, shift, boxes, weight, eps, touching, bo
 
 
 @numba.njit(cache=True)
-def _descend(x, y, e, step, limit, lo, hi, edges, first, group, shift, boxes, weight, eps, touching):
+def _descend(x, y, e, step, limit, lo, hi, grid, edges, first, group, shift, boxes, weight, eps, touching):
     """Coordinate descent from (x, y) of weighted overlap e (sparrow's refine_coord_desc): each
     round tries the 8 neighbours at the current step and moves to the best one if it is better
     (the step grows by STEP_SUCCESS), else the step shrinks by STEP_FAIL; it ends at zero overlap,
@@ -123,7 +170,7 @@ def _descend(x, y, e, step, limit, lo, hi, edges, first, group, shift, boxes, we
         for j in range(DESCENT_DIRECTIONS.shape[0]):
             cx = min(max(x + DESCENT_DIRECTIONS[j, 0] * step, lo[0]), hi[0])
             cy = min(max(y + DESCENT_DIRECTIONS[j, 1] * step, lo[1]), hi[1])
-            ce = _energy(cx, cy, edges, first, group, shift, boxes, weight, eps, touching, be)
+            ce = _energy(cx, cy, grid, edges, first, group, shift, boxes, weight, eps, touching, be)
             if ce < be:
                 bx, by, be = cx, cy, ce
         if be < e:
@@ -139,10 +186,11 @@ def _search_pose(samples, lo, hi, side, edges, first, group, shift, boxes, weigh
     """sparrow's Algorithm 6 for one copy at one rotation: evaluate `samples` (translations), refine
     the best DESCENTS of them no two closer than DISTINCT x `side` by coordinate descent, and their
     best once more with finer steps. Returns (weighted overlap, x, y)."""
+    grid = _grid(lo, hi, group, shift, boxes)
     m = samples.shape[0]
     e = np.empty(m)
     for i in range(m):
-        e[i] = _energy(samples[i, 0], samples[i, 1], edges, first, group, shift, boxes, weight, eps, touching, np.inf)
+        e[i] = _energy(samples[i, 0], samples[i, 1], grid, edges, first, group, shift, boxes, weight, eps, touching, np.inf)
     order = np.argsort(e, kind="mergesort")
     chosen = np.empty(DESCENTS, dtype=np.int64)
     n = 0
@@ -163,11 +211,11 @@ def _search_pose(samples, lo, hi, side, edges, first, group, shift, boxes, weigh
     bx, by, be = samples[order[0], 0], samples[order[0], 1], e[order[0]]
     for j in range(n):
         i = chosen[j]
-        x, y, ej = _descend(samples[i, 0], samples[i, 1], e[i], first_step * side, last_step * side, lo, hi,
+        x, y, ej = _descend(samples[i, 0], samples[i, 1], e[i], first_step * side, last_step * side, lo, hi, grid,
                             edges, first, group, shift, boxes, weight, eps, touching)
         if ej < be:
             bx, by, be = x, y, ej
-    x, y, e_best = _descend(bx, by, be, fine_first * side, fine_last * side, lo, hi,
+    x, y, e_best = _descend(bx, by, be, fine_first * side, fine_last * side, lo, hi, grid,
                             edges, first, group, shift, boxes, weight, eps, touching)
     return e_best, x, y
 
