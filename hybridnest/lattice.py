@@ -9,6 +9,10 @@ above the row outside F + m·a for every m: for discs that is the hex lattice, f
 rows and columns. Cells of plain boxes (`box_cell`, no NFP at all) give the shelf layout of
 boxes the search hands out when its budget ends before anything else.
 
+A cell's pockets (the room its lattice leaves inside the cell's box: a U pair's slot, the
+corners between stars) can hold copies of smaller items (`filled_cells`): the lattice then
+carries them, and their own blocks shrink.
+
 `lattice_layout` lays each item's copies in rows of its cell up to a width and packs the items'
 blocks in shelves (tallest first), trying shelf widths for the least panel cost.
 """
@@ -16,7 +20,7 @@ blocks in shelves (tallest first), trying shelf widths for the least panel cost.
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from typing import Callable, Sequence
 
 import numpy as np
@@ -33,6 +37,8 @@ SHELF_WIDTHS = 24     # shelf widths tried besides the blocks' own, geometric fr
 ROW_OFFSETS = 48      # offsets bx in [0, |a|) tried for the next row (even: the hex offset is one)
 PAIR_OFFSETS = 8      # poses of a pair's turned copy tried: its NFP's vertices of least pair box
 LATTICE_SLACK = 1e-7  # relative push off the NFP boundary a lattice step gets (float round-off)
+FILLERS = 2           # copies of smaller items one cell's pockets take at most
+POCKET_DEPTH = 1e-6   # x the kit's length scale: the least clearance of a filler's pose (float round-off)
 
 
 @dataclass(frozen=True)
@@ -40,7 +46,8 @@ class Cell:
     """One or two copies of `item` (`rotations`, `offsets` within the cell) and the lattice
     steps a = (pitch, 0), b = (shift, rise); `box`: the members' outlines' box in the cell. With
     `zigzag` the rows shift by +shift and -shift in turn (both clear): a block's sides stay
-    straight where a sheared lattice's would drift by a pitch."""
+    straight where a sheared lattice's would drift by a pitch. `fillers`: copies of other items
+    (item, rotation, offset) in the cell's pockets, inside its box."""
     item: int
     rotations: tuple[float, ...]
     offsets: np.ndarray
@@ -49,6 +56,7 @@ class Cell:
     rise: float
     box: np.ndarray
     zigzag: bool = False
+    fillers: tuple[tuple[int, float, tuple[float, float]], ...] = ()
 
     def density(self, inst: Instance) -> float:
         """The item's area per lattice area."""
@@ -162,6 +170,78 @@ def lattice_cells(inst: Instance, cache: NFPCache, k: int, rotations: Sequence[f
     return sorted(cells, key=lambda c: -c.density(inst))
 
 
+def _neighbours(cell: Cell) -> np.ndarray:
+    """The lattice translations of the cells whose boxes can meet the cell's own (0 among them;
+    with zigzag rows those seen from a cell of either row parity)."""
+    w, h = cell.box[2:] - cell.box[:2]
+    rows = int(math.ceil(h / cell.rise)) + 1
+    cols = int(math.ceil((w + abs(cell.shift) * rows) / cell.pitch)) + 1
+    out = []
+    for j in range(-rows, rows + 1):
+        shifts = ((0.0,) if j % 2 == 0 else (cell.shift, -cell.shift)) if cell.zigzag else (j * cell.shift,)
+        out += [(i * cell.pitch + s, j * cell.rise) for s in shifts for i in range(-cols, cols + 1)]
+    return np.unique(np.array(out), axis=0)
+
+
+def filled_cells(inst: Instance, cache: NFPCache, cells: Sequence[Cell],
+                 rotations: Sequence[Sequence[float]]) -> list[Cell]:
+    """The cells whose pockets take copies of smaller items (at `rotations[item]`), with up to
+    FILLERS of them each, larger items first: each filler at the point of its pocket farthest
+    from every copy of the lattice (members and earlier fillers, in every neighbouring cell) and
+    from its own copies in the other cells, its box inside the cell's. Reads NFPs only."""
+    regions: dict[tuple[int, float, int, float], shapely.Geometry] = {}
+
+    def region(ki: int, ri: float, kj: int, rj: float) -> shapely.Geometry:
+        if (ki, ri, kj, rj) not in regions:
+            regions[ki, ri, kj, rj] = _region(cache.oriented(ki, ri, kj, rj).rings)
+        return regions[ki, ri, kj, rj]
+
+    depth = POCKET_DEPTH * inst.length_scale
+    out = []
+    for cell in cells:
+        host = inst.items[cell.item]
+        smaller = sorted((k for k, it in enumerate(inst.items) if k != cell.item and it.quantity and it.area < host.area),
+                         key=lambda k: -inst.items[k].area)
+        members = [(cell.item, float(r), tuple(o)) for r, o in zip(cell.rotations, cell.offsets)]
+        near = _neighbours(cell)
+        others = near[np.any(near != 0, axis=1)]
+        fillers = []
+        # what the members leave of the cell's box: a filler's outline must fit in it
+        spare = float(np.prod(cell.box[2:] - cell.box[:2])) - len(cell.rotations) * host.area
+        for _ in range(FILLERS):
+            found = None
+            for k, r in ((k, float(r)) for k in smaller if inst.items[k].area < spare for r in rotations[k]):
+                own = rotated_box(inst, k, r)
+                lo, hi = cell.box[:2] - own[:2], cell.box[2:] - own[2:]
+                if (hi - lo <= 2 * depth).any():
+                    continue
+                blocked = []
+                for km, rm, om in members:
+                    nfp = region(km, rm, k, r)
+                    x0, y0, x1, y1 = nfp.bounds
+                    for dx, dy in near + om:
+                        if x0 + dx < hi[0] and x1 + dx > lo[0] and y0 + dy < hi[1] and y1 + dy > lo[1]:
+                            blocked.append(shapely.affinity.translate(nfp, dx, dy))
+                free = shapely.box(*lo, *hi).difference(shapely.union_all(blocked))
+                if free.is_empty:
+                    continue
+                piece = max(getattr(free, "geoms", [free]), key=lambda g: g.area)
+                centre, edge = np.asarray(shapely.maximum_inscribed_circle(piece, depth / 10).coords)
+                if np.hypot(*(edge - centre)) < depth or \
+                        shapely.contains_xy(region(k, r, k, r), *others.T).any():   # its own copies in other cells
+                    continue
+                found = (k, r, (float(centre[0]), float(centre[1])))
+                break
+            if found is None:
+                break
+            members.append(found)
+            fillers.append(found)
+            spare -= inst.items[found[0]].area
+        if fillers:
+            out.append(replace(cell, fillers=tuple(fillers)))
+    return out
+
+
 def _rows(cell: Cell, count: int, cols: int) -> tuple[np.ndarray, np.ndarray]:
     """Each row's x offset (its lattice shift, in turn or wrapped into one pitch) and number of
     cells."""
@@ -181,16 +261,22 @@ def _block_box(cell: Cell, count: int, cols: int) -> np.ndarray:
                      (len(lengths) - 1) * cell.rise + cell.box[3]])
 
 
-def _block(cell: Cell, count: int, cols: int) -> tuple[list[float], np.ndarray]:
-    """`count` copies of the cell's item in rows of `cols` cells: rotations, translations."""
+def _origins(cell: Cell, count: int, cols: int) -> np.ndarray:
+    """Where each of the cells of `count` copies in rows of `cols` cells lies."""
+    shifts, lengths = _rows(cell, count, cols)
+    return np.array([(shifts[row] + col * cell.pitch, row * cell.rise)
+                     for row, n in enumerate(lengths) for col in range(n)])
+
+
+def _block(cell: Cell, count: int, cols: int, fills: Sequence[int]) -> list[tuple[int, float, np.ndarray]]:
+    """`count` copies of the cell's item in rows of `cols` cells, and fills[f] copies of its
+    filler f in the first cells: (item, rotation, translation) of each."""
     m = len(cell.rotations)
-    shifts, _ = _rows(cell, count, cols)
-    rotations, translations = [], []
-    for c in range(count):
-        row, col = divmod(c // m, cols)
-        rotations.append(cell.rotations[c % m])
-        translations.append(cell.offsets[c % m] + (shifts[row] + col * cell.pitch, row * cell.rise))
-    return rotations, np.array(translations)
+    origins = _origins(cell, count, cols)
+    copies = [(cell.item, cell.rotations[c % m], cell.offsets[c % m] + origins[c // m]) for c in range(count)]
+    for (k, r, offset), n in zip(cell.fillers, fills):
+        copies += [(k, r, np.asarray(offset) + origin) for origin in origins[:n]]
+    return copies
 
 
 def _shapes(cell: Cell, count: int) -> list[tuple[Cell, int, np.ndarray]]:
@@ -214,44 +300,80 @@ def _shelves(sizes: list[np.ndarray], width: float, gap: float) -> tuple[np.ndar
     return corners, used, y + shelf
 
 
+def _fills(cell: Cell, count: int, left: dict[int, int]) -> list[int]:
+    """How many copies of each of the cell's fillers a block of `count` copies holds, with
+    `left[item]` copies of each item still unplaced."""
+    room = -(-count // len(cell.rotations))
+    taken: dict[int, int] = {}
+    fills = []
+    for f, _, _ in cell.fillers:
+        fills.append(min(room, left[f] - taken.get(f, 0)))
+        taken[f] = taken.get(f, 0) + fills[-1]
+    return fills
+
+
 def lattice_layout(inst: Instance, cells: Sequence[Sequence[Cell]]) -> Layout | None:
     """Each item's copies in rows of one of its cells (`cells[item]`: the options), the blocks
-    in shelves tallest first, `spacing` apart. At a shelf width each item takes the cell and
-    row length whose block fits it in the least shelf area (width x block height); the width
-    is the one of least panel cost among every block's own widths (a block filling its shelf
-    wastes nothing at its side) and SHELF_WIDTHS from one column to one row (blocks side by
-    side), where the panel admits it. None where nothing fits."""
+    in shelves tallest first, `spacing` apart. At a shelf width each item, largest first, takes
+    the cell and row length whose block fits it in the least shelf area (width x block height),
+    less the lattice area of the smaller items' copies its cell's fillers take (their blocks
+    shrink); the width is the one of least panel cost among every block's
+    own widths (a block filling its shelf wastes nothing at its side) and SHELF_WIDTHS from one
+    column to one row (blocks side by side), where the panel admits it. None where nothing fits."""
     gap = _gap(inst)
     room_w = inst.panel.room(inst.margin)[0]
-    items = [k for k, it in enumerate(inst.items) if it.quantity]
-    shapes = {k: [s for cell in cells[k] for s in _shapes(cell, inst.items[k].quantity)] for k in items}
-    sizes = {k: np.array([s[2][2:] - s[2][:2] for s in shapes[k]]) for k in items}
-    narrowest = max(float(sizes[k][:, 0].min()) for k in items)
-    one_row = sum(float(sizes[k][:, 0].max()) + gap for k in items)
-    widths = np.unique(np.concatenate([sizes[k][:, 0] for k in items] +
+    items = sorted((k for k, it in enumerate(inst.items) if it.quantity), key=lambda k: -inst.items[k].area)
+    shaped: dict[tuple[int, int], tuple[list, np.ndarray]] = {}
+
+    def shapes(k: int, count: int) -> tuple[list, np.ndarray]:
+        """Item k's block shapes for `count` copies and their sizes."""
+        if (k, count) not in shaped:
+            options = [s for cell in cells[k] for s in _shapes(cell, count)]
+            shaped[k, count] = options, np.array([box[2:] - box[:2] for _, _, box in options])
+        return shaped[k, count]
+
+    # each item's lattice area per copy in its densest cell: what a filler copy saves
+    spread = {k: min(c.pitch * c.rise / len(c.rotations) for c in cells[k]) for k in items}
+    full = [shapes(k, inst.items[k].quantity)[1] for k in items]
+    narrowest = max(float(size[:, 0].min()) for size in full)
+    one_row = sum(float(size[:, 0].max()) + gap for size in full)
+    widths = np.unique(np.concatenate([size[:, 0] for size in full] +
                                       [np.geomspace(narrowest, max(one_row, narrowest), SHELF_WIDTHS)]))
     best, best_cost = None, math.inf
     for width in widths:
         width = min(float(width), room_w)
-        chosen = {}
+        left = {k: inst.items[k].quantity for k in items}
+        chosen = []
         for k in items:
-            w, h = sizes[k].T
-            fits = w <= width * (1 + 1e-12)
-            chosen[k] = shapes[k][int(np.argmin(np.where(fits, h, np.inf)) if fits.any() else np.argmin(w))]
-        corners, w, h = _shelves([box[2:] - box[:2] for _, _, box in chosen.values()], width, gap)
+            if not left[k]:
+                continue
+            options, size = shapes(k, left[k])
+            fits = size[:, 0] <= width * (1 + 1e-12)
+            if fits.any():   # least shelf area, less the lattice area its fillers take off other blocks
+                area = np.where(fits, width * size[:, 1], np.inf)
+                area -= [sum(n * spread[f] for (f, _, _), n in zip(cell.fillers, _fills(cell, left[k], left)))
+                         for cell, _, _ in options]
+                pick = int(np.argmin(area))
+            else:
+                pick = int(np.argmin(size[:, 0]))
+            cell, cols, box = options[pick]
+            fills = _fills(cell, left[k], left)
+            for (f, _, _), n in zip(cell.fillers, fills):
+                left[f] -= n
+            chosen.append((cell, left[k], cols, box, fills))
+        corners, w, h = _shelves([box[2:] - box[:2] for *_, box, _ in chosen], width, gap)
         cost = float(panel_cost(inst.panel, inst.margin, w, h, inst.length_scale))
         if cost < best_cost:
             best, best_cost = (chosen, corners), cost
     if best is None:
         return None
     chosen, corners = best
-    rotation, translation = np.zeros(len(inst.copies)), np.zeros((len(inst.copies), 2))
-    first = np.concatenate([[0], np.cumsum([it.quantity for it in inst.items])])
-    for (k, (cell, cols, box)), corner in zip(chosen.items(), corners):
-        rot, trans = _block(cell, inst.items[k].quantity, cols)
-        rotation[first[k]:first[k + 1]] = rot
-        translation[first[k]:first[k + 1]] = trans + corner - box[:2]
-    return Layout(rotation, translation)
+    poses: list[list[tuple[float, np.ndarray]]] = [[] for _ in inst.items]
+    for (cell, count, cols, box, fills), corner in zip(chosen, corners):
+        for k, r, t in _block(cell, count, cols, fills):
+            poses[k].append((r, t + corner - box[:2]))
+    return Layout(np.array([r for item in poses for r, _ in item]),
+                  np.array([t for item in poses for _, t in item]).reshape(-1, 2))
 
 
 def shelf_layout(inst: Instance, rotations: Sequence[float] | None = None) -> Layout | None:

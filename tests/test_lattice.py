@@ -9,7 +9,7 @@ from hypothesis import strategies as st
 
 from hybridnest import load_instance
 from hybridnest.geometry import axis_share, rotate
-from hybridnest.lattice import box_cell, lattice_cells, lattice_layout, shelf_layout
+from hybridnest.lattice import box_cell, filled_cells, lattice_cells, lattice_layout, shelf_layout
 from hybridnest.layout import layout_cost
 from hybridnest.nfp_cache import NFPCache
 from hybridnest.verify import layout_problems
@@ -76,6 +76,23 @@ def test_lattice_layouts_of_random_outlines_are_valid(n, seed, quantity, spacing
     cells = [lattice_cells(inst, cache, k, [0.0, 90.0]) or [box_cell(inst, k, 0.0)] for k in range(2)]
     layout = lattice_layout(inst, [c[seed % len(c):] for c in cells])
     assert layout is not None and not layout_problems(inst, layout)
+    filled = [filled_cells(inst, cache, c, [[0.0, 90.0, 180.0, 270.0]] * 2) + c for c in cells]   # pockets taken
+    layout = lattice_layout(inst, filled)
+    assert layout is not None and not layout_problems(inst, layout)
+
+
+def test_small_boards_fill_the_pockets_of_a_lattice():
+    """Squares that fit a U board's slot ride in the U boards' lattice: the layout is valid,
+    holds every copy, and is smaller than the U block beside a block of squares."""
+    square = [[0, 0], [15, 0], [15, 15], [0, 15]]
+    inst = kit((U_BOARD, 12), (square, 8), spacing=2.0)
+    cache = NFPCache(inst)
+    cells = [lattice_cells(inst, cache, k, [0.0, 90.0]) for k in range(2)]
+    filled = filled_cells(inst, cache, cells[0], [[0.0, 90.0]] * 2)
+    assert filled and all(k == 1 for c in filled for k, _, _ in c.fillers)
+    layout = lattice_layout(inst, [filled + cells[0], cells[1]])
+    assert not layout_problems(inst, layout) and len(layout.rotation) == 20
+    assert layout_cost(inst, layout) < 0.98 * layout_cost(inst, lattice_layout(inst, cells))
 
 
 def test_axis_share_tells_boards_from_discs_at_any_angle():

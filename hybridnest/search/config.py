@@ -14,7 +14,8 @@ class SearchConfig:
     final_share: float = 0.2        # the last part of the budget starts every episode from the best layout
     aspect_starts: float = 0.5      # share of constructive starts aimed at a box shape (construct.py) ...
     aspect_max: float = 2.0         # ... of aspect ratio drawn log-uniformly in [1, aspect_max]
-    lattice_starts: float = 0.25    # share of fresh starts laid as rows of boxes along the items' axes (while they pay)
+    lattice_starts: float = 0.25    # share of fresh starts laid as lattices along the items' axes while they
+                                    # pay (all of them once greedy starts stop paying: search/driver.py)
     boundary_pick: float = 0.6      # share of moves that pick a copy on the bounding box's edge
     ruin_rate: float = 0.2          # share of moves that lift and reinsert 2..ruin_max copies
     ruin_max: int = 3

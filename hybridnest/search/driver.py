@@ -24,7 +24,7 @@ import numpy as np
 
 from hybridnest.constants import DEBUG_CHECKS
 from hybridnest.construct import construct
-from hybridnest.lattice import box_cell, lattice_cells, lattice_layout, shelf_layout
+from hybridnest.lattice import box_cell, filled_cells, lattice_cells, lattice_layout, shelf_layout
 from hybridnest.instance import Instance
 from hybridnest.layout import Layout, layout_cost
 from hybridnest.nfp_cache import NFPCache
@@ -136,27 +136,30 @@ def run_worker(inst: Instance, seed: int, worker: int, budget_s: float | None, m
     cells: dict[int, list] = {}   # item -> its lattice cells (hybridnest/lattice.py), at first use
 
     def lattice_start() -> Layout | None:
-        """Each item's copies on a lattice along its own axes, the blocks in shelves at the
-        width of least panel cost: worker 0's first from all of an item's cells, the others from
-        a random subset of them (other block shapes)."""
+        """Each item's copies on a lattice along its own axes (some cells with smaller items'
+        copies in their pockets), the blocks in shelves at the width of least panel cost:
+        worker 0's first from all of an item's cells, the others from a random subset of them
+        (other block shapes)."""
         options = []
         for k, it in enumerate(inst.items):
             axes = rotations.aligned[k][:2]
             if k not in cells:
-                cells[k] = (lattice_cells(inst, cache, k, axes) if it.quantity > 1 else []) + \
+                own = (lattice_cells(inst, cache, k, axes) if it.quantity > 1 else []) + \
                     [box_cell(inst, k, r) for r in axes]
+                cells[k] = filled_cells(inst, cache, own, rotations.aligned) + own
             some = rng.permutation(len(cells[k]))[:int(rng.integers(1, len(cells[k]) + 1))]
             options.append(cells[k] if res.episodes == 0 and worker == 0 else [cells[k][i] for i in some])
         return lattice_layout(inst, options)
 
-    # the best episode of each kind of fresh start: lattice starts go on only while they pay
-    # (rows of boxes suit boards, not coastlines), judged once each kind has ended an episode
+    # the best episode of each kind of fresh start: a kind goes on only while it pays, judged
+    # once each kind has ended an episode. Rows of boxes suit boards, not coastlines; and where
+    # lattices win (many copies), greedy starts are worse and cost O(copies^2): 5 s at 400
     best_of_start = {"lattice": 0.0, "construct": 0.0}
     repeated = any(it.quantity > 1 for it in inst.items)
 
-    def lattice_pays() -> bool:
-        lattice, greedy = best_of_start["lattice"], best_of_start["construct"]
-        return not lattice or not greedy or lattice >= greedy
+    def pays(kind: str) -> bool:
+        mine, other = best_of_start[kind], best_of_start["construct" if kind == "lattice" else "lattice"]
+        return not mine or not other or mine >= other
 
     def begin() -> Episode | None:
         start = "elite"
@@ -166,8 +169,8 @@ def run_worker(inst: Instance, seed: int, worker: int, budget_s: float | None, m
             layout = elite.best()[1].copy()
         elif len(elite) and rng.random() < cfg.elite_rate or (res.episodes == 0 and len(elite)):
             layout = elite.sample(rng)
-        elif cfg.lattice_starts and (first_lattice or rng.random() < cfg.lattice_starts) \
-                and lattice_pays() and (layout := lattice_start()) is not None:
+        elif cfg.lattice_starts and (first_lattice or rng.random() < cfg.lattice_starts or not pays("construct")) \
+                and pays("lattice") and (layout := lattice_start()) is not None:
             start = "lattice"
         else:
             start = "construct"
