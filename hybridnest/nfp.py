@@ -243,7 +243,7 @@ def _overlaps(a_pts, a_starts, b, x, y, first):
 def _sum_rings(a: Shape, b: Shape) -> list[Ring] | None:
     """A ⊕ (−fill B) as rings (outline CCW, pockets CW) from the faces of the reduced
     convolution's arrangement (hybridnest/arrangement.py); None when the float arrangement
-    fails its check."""
+    fails its checks."""
     neg_b = np.ascontiguousarray(-b.rings[0])
     points, ends = [], []
     count = 0
@@ -258,6 +258,12 @@ def _sum_rings(a: Shape, b: Shape) -> list[Ring] | None:
     if not ok or len(area) == 0:
         return None
     outer = int(np.argmin(area))
+    # Brunn-Minkowski: |A ⊕ −B| >= (sqrt|A| + sqrt|B|)^2. A float arrangement that missed a
+    # crossing can pass the Euler check with its unbounded face leaking inside (an outline
+    # traced there and back, of almost no area: trousers' pieces 0 and 16)
+    least = (math.sqrt(sum(signed_area(r) for r in a.rings)) + math.sqrt(signed_area(b.rings[0]))) ** 2
+    if -area[outer] < least * (1 - 1e-6):
+        return None
     rings = [pts[starts[outer]:starts[outer + 1]][::-1]]
     a_pts, a_starts = packed_rings(a.rings)
     for c in _pockets(pts, starts, area, against, POCKET_AREA * -area[outer], a_pts, a_starts, b.rings[0]):

@@ -99,6 +99,27 @@ def test_a_symmetric_pair_takes_the_exact_route():
     assert region(fast).symmetric_difference(region(exact)).area < 1e-9 * region(exact).area
 
 
+def test_a_leaking_arrangement_takes_the_exact_route():
+    """trousers' pieces 0 and 16 (their collision shapes, to the last bit): the float
+    arrangement passes its Euler check, but its outer face leaks inside (the outline traced
+    there and back, of area 0.08). The Brunn-Minkowski bound sends it to the Clipper2 route,
+    whose NFP is the true one."""
+    a = np.array([[-0.0017724028033365663, 5.001772402803336], [-0.0017724028033365663, -0.001630846098729775],
+                  [11.999205807545316, -1.0017123636277843], [13.999495297515338, -3.0020018535978066],
+                  [24.000355409216205, -0.001743820087546883], [33.00013209620391, 0.9982313673555321],
+                  [59.001772402803326, 1.9982944560708942], [59.001772402803326, 13.001772402803338],
+                  [3.9982275971966637, 13.001772402803338], [3.9982275971966637, 8.000536640389099],
+                  [1.9990514388061558, 5.001772402803336]])
+    b = np.array([[-3.001924012093771, 6.0005825439886955], [-2.0015679799787276, 0.9988023834134779],
+                  [0.0, -0.0019816065758858767], [2.0015679799787276, 0.9988023834134779],
+                  [3.001924012093771, 6.0005825439886955], [2.00073415327913, 7.001772402803336],
+                  [-2.00073415327913, 7.001772402803336]])
+    assert nfp_module._sum_rings(Shape([a]), Shape([b])) is None
+    least = (np.sqrt(signed_area(a)) + np.sqrt(signed_area(b))) ** 2
+    assert region(no_fit_polygon(Shape([a]), Shape([b]), SCALE)).area >= least
+    check_nfp([a], [b], 0)
+
+
 @settings(max_examples=20, deadline=None)
 @given(st.integers(30, 400), st.integers(0, 10**6), st.floats(0, 360))
 @example(205, 143989, 124.62905402674414)   # a piece whose vertex touches its own edge (to 4e-15)
