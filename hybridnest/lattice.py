@@ -27,7 +27,7 @@ import numpy as np
 import shapely
 
 from .constants import COLLISION_MARGIN
-from .geometry import Ring, angle_gaps, signed_area
+from .geometry import Ring, angle_gaps, region, region_rings, signed_area
 from .instance import Instance
 from .layout import Layout, rotated_box
 from .panel import panel_cost
@@ -80,10 +80,12 @@ def box_cell(inst: Instance, k: int, rotation: float) -> Cell:
     return Cell(k, (float(rotation),), offsets, float(w), 0.0, float(h), box)
 
 
-def _region(rings: list[Ring]) -> shapely.Geometry:
-    """An NFP's rings (outer ones counter-clockwise, holes clockwise) as one shapely region."""
-    outer = shapely.union_all([shapely.Polygon(r) for r in rings if signed_area(r) > 0])
-    holes = [shapely.Polygon(r) for r in rings if signed_area(r) < 0]
+def _region(rings: list[Ring], scale: float) -> shapely.Geometry:
+    """An NFP's rings (positive winding, as the engine reads them: rings may overlap) as one
+    shapely region, through the engine's own union (geometry.region) at the cache's scale."""
+    clean = region_rings(region(rings, scale), scale)
+    outer = shapely.union_all([shapely.Polygon(r) for r in clean if signed_area(r) > 0])
+    holes = [shapely.Polygon(r) for r in clean if signed_area(r) < 0]
     return shapely.difference(outer, shapely.union_all(holes)) if holes else outer
 
 
@@ -148,7 +150,7 @@ def lattice_cells(inst: Instance, cache: NFPCache, k: int, rotations: Sequence[f
 
     def region(ri: float, rj: float) -> shapely.Geometry:   # every pair pose reads the same four
         if (ri, rj) not in regions:
-            regions[ri, rj] = _region(cache.oriented(k, ri, k, rj).rings)
+            regions[ri, rj] = _region(cache.oriented(k, ri, k, rj).rings, cache.scale)
         return regions[ri, rj]
 
     cells = []
@@ -193,7 +195,7 @@ def filled_cells(inst: Instance, cache: NFPCache, cells: Sequence[Cell],
 
     def region(ki: int, ri: float, kj: int, rj: float) -> shapely.Geometry:
         if (ki, ri, kj, rj) not in regions:
-            regions[ki, ri, kj, rj] = _region(cache.oriented(ki, ri, kj, rj).rings)
+            regions[ki, ri, kj, rj] = _region(cache.oriented(ki, ri, kj, rj).rings, cache.scale)
         return regions[ki, ri, kj, rj]
 
     depth = POCKET_DEPTH * inst.length_scale
