@@ -95,9 +95,10 @@ class LayoutView:
     """What the policy sees of layouts of one instance (shared by the environment and the
     policy-guided search): observations, rotation targets and ∂F tokens."""
 
-    def __init__(self, inst: Instance):
+    def __init__(self, inst: Instance, allowed: list[np.ndarray] | None = None):
+        """`allowed[item]`: the rotations a move may give it (default: the instance's)."""
         self.inst = inst
-        self.allowed = [inst.allowed_rotations(k) for k in range(len(inst.items))]
+        self.allowed = allowed or [inst.allowed_rotations(k) for k in range(len(inst.items))]
         # resampling commutes with rigid motions: resample each outline once
         self.contours = [resample_ring(it.outline, CONTOUR_POINTS) for it in inst.items]
 
@@ -111,6 +112,12 @@ class LayoutView:
                              for c, k in enumerate(self.inst.copies)])
         scalars = np.array([progress, best], np.float32)
         return Observation(((contours - centre) / half).astype(np.float32), scalars, occupancy(self.inst, layout))
+
+    def legal_bins(self, layout: Layout, c: int) -> np.ndarray:
+        """The relative rotation bins that turn copy c onto one of its allowed rotations."""
+        allowed = np.asarray(self.allowed[self.inst.copies[c]], dtype=np.float64)
+        delta = (allowed - float(layout.rotation[c]) + 180.0) % 360.0 - 180.0
+        return np.unique(np.round((delta + 180.0) * ROTATION_BINS / 360.0).astype(np.int64) % ROTATION_BINS)
 
     def target_rotation(self, layout: Layout, c: int, k: int) -> float:
         """The allowed rotation nearest to the copy's rotation turned by bin k."""

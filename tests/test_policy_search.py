@@ -46,6 +46,23 @@ def test_batched_inference_matches_one_by_one(checkpoint):
     assert [(c, r) for c, r, _ in a] == [(c, r) for c, r, _ in b]
 
 
+def test_the_rotation_head_proposes_only_the_rotations_the_search_allows(checkpoint):
+    # boards turn by quarter turns only (SearchConfig.quarter_turns): an untrained head's 720
+    # bins are masked to the 4 that reach one of them (pcb4's round board turns freely)
+    from hybridnest.search.proposals import RotationProposal
+
+    inst = load_instance(EXAMPLES / "pcb4.json")
+    cache = NFPCache(inst)
+    rotations = RotationProposal(inst, SearchConfig())
+    assert sorted(len(a) for a in rotations.allowed) == [4, 4, 4, 720]
+    rng = np.random.default_rng(0)
+    layouts = [construct(inst, cache, rotations.draw, rng) for _ in range(4)]
+    prop = PolicyProposer(inst, checkpoint, SearchConfig(), seed=0, allowed=rotations.allowed)
+    for _ in range(5):
+        for c, rot, _ in prop.propose(cache, layouts, [0.5] * 4, [0.7] * 4, rng):
+            assert np.min(np.abs((rotations.allowed[inst.copies[c]] - rot + 180) % 360 - 180)) < 1e-9
+
+
 def test_inference_server_serves_the_same_actions(checkpoint):
     inst = load_instance(EXAMPLES / "holes.json")
     cfg = {"policy_stage2": "policy", "policy_episodes": 4, "policy_mix": 1.0}

@@ -93,7 +93,7 @@ def run_worker(inst: Instance, seed: int, worker: int, budget_s: float | None, m
     if cfg.policy and len(inst.copies) >= 2:   # a lone copy has no ∂F to choose on
         from .policy_proposals import PolicyProposer
 
-        proposer = PolicyProposer(inst, cfg.policy, cfg, seed * 1000 + worker, hooks.inference)
+        proposer = PolicyProposer(inst, cfg.policy, cfg, seed * 1000 + worker, hooks.inference, rotations.allowed)
     total = inst.total_area
     res = WorkerResult(0.0, None)  # type: ignore[arg-type]
     if warm is not None:

@@ -42,7 +42,10 @@ def shipped_checkpoint(inst: Instance, only_if_better: bool = True) -> Path | No
 
 
 class PolicyProposer:
-    def __init__(self, inst: Instance, checkpoint: str | Path, cfg: SearchConfig, seed: int, server=None):
+    def __init__(self, inst: Instance, checkpoint: str | Path, cfg: SearchConfig, seed: int, server=None,
+                 allowed: list[np.ndarray] | None = None):
+        """`allowed[item]`: the rotations the search gives the item (RotationProposal.allowed:
+        boards turn by quarter turns); the rotation head samples only bins that reach one."""
         import torch
 
         from hybridnest.policy.actor_critic import load_policy
@@ -54,7 +57,7 @@ class PolicyProposer:
         if len(inst.copies) > self.model.cfg.max_polygons:
             raise ValueError(f"the policy takes at most {self.model.cfg.max_polygons} copies")
         self.inst, self.cfg = inst, cfg
-        self.view = LayoutView(inst)
+        self.view = LayoutView(inst, allowed)
         self.gen = torch.Generator().manual_seed(int(np.random.default_rng([seed, 17]).integers(2**62)))
         self.server = server  # an inference_server.Endpoint: stage 1 runs there, batched with other workers
         self.model_s = 0.0   # time in forward passes, or waiting for them (the rest is geometry)
@@ -87,7 +90,11 @@ class PolicyProposer:
 
         h, mask, s1 = self.stage1_logits(layouts, progress, best)
         item = self._sample(s1.item_logits)
-        rot_bin = self._sample(s1.rotation_logits[self.torch.arange(len(item)), item])
+        logits = s1.rotation_logits[self.torch.arange(len(item)), item]
+        legal = self.torch.zeros(logits.shape, dtype=self.torch.bool)
+        for row, (lay, c) in enumerate(zip(layouts, item.tolist())):
+            legal[row, self.torch.from_numpy(self.view.legal_bins(lay, c))] = True
+        rot_bin = self._sample(logits.masked_fill(~legal, -float("inf")))
         moves = [(int(c), self.view.target_rotation(lay, int(c), int(k)))
                  for lay, c, k in zip(layouts, item, rot_bin)]
         if self.cfg.policy_stage2 == "exact":
