@@ -185,12 +185,43 @@ def _neighbours(cell: Cell) -> np.ndarray:
     return np.unique(np.array(out), axis=0)
 
 
+# region(fixed item, its rotation, moving item, its rotation): their NFP as a shapely region
+Region = Callable[[int, float, int, float], shapely.Geometry]
+
+
+def _pocket(inst: Instance, region: Region, cell: Cell, members: list, near: np.ndarray,
+            k: int, r: float) -> tuple[float, float] | None:
+    """Where in the cell a copy of item k at rotation r clears every copy of the lattice (the
+    cells' `members`, item, rotation and offset, at the translations `near`) and its own copies
+    in the other cells: the point of its largest pocket farthest from them, its box inside the
+    cell's. None where it fits nowhere."""
+    depth = POCKET_DEPTH * inst.length_scale
+    own = rotated_box(inst, k, r)
+    lo, hi = cell.box[:2] - own[:2], cell.box[2:] - own[2:]
+    if (hi - lo <= 2 * depth).any():
+        return None
+    blocked = []
+    for km, rm, om in members:
+        nfp = region(km, rm, k, r)
+        x0, y0, x1, y1 = nfp.bounds
+        blocked += [shapely.affinity.translate(nfp, dx, dy) for dx, dy in near + om
+                    if x0 + dx < hi[0] and x1 + dx > lo[0] and y0 + dy < hi[1] and y1 + dy > lo[1]]
+    free = shapely.box(*lo, *hi).difference(shapely.union_all(blocked))
+    if free.is_empty:
+        return None
+    piece = max(getattr(free, "geoms", [free]), key=lambda g: g.area)
+    centre, edge = np.asarray(shapely.maximum_inscribed_circle(piece, depth / 10).coords)
+    others = near[np.any(near != 0, axis=1)]
+    if np.hypot(*(edge - centre)) < depth or shapely.contains_xy(region(k, r, k, r), *others.T).any():
+        return None
+    return float(centre[0]), float(centre[1])
+
+
 def filled_cells(inst: Instance, cache: NFPCache, cells: Sequence[Cell],
                  rotations: Sequence[Sequence[float]]) -> list[Cell]:
     """The cells whose pockets take copies of smaller items (at `rotations[item]`), with up to
-    FILLERS of them each, larger items first: each filler at the point of its pocket farthest
-    from every copy of the lattice (members and earlier fillers, in every neighbouring cell) and
-    from its own copies in the other cells, its box inside the cell's. Reads NFPs only."""
+    FILLERS of them each, larger items first, each where `_pocket` puts it (clear of the
+    members and the earlier fillers in every neighbouring cell). Reads NFPs only."""
     regions: dict[tuple[int, float, int, float], shapely.Geometry] = {}
 
     def region(ki: int, ri: float, kj: int, rj: float) -> shapely.Geometry:
@@ -198,7 +229,6 @@ def filled_cells(inst: Instance, cache: NFPCache, cells: Sequence[Cell],
             regions[ki, ri, kj, rj] = _region(cache.oriented(ki, ri, kj, rj).rings, cache.scale)
         return regions[ki, ri, kj, rj]
 
-    depth = POCKET_DEPTH * inst.length_scale
     out = []
     for cell in cells:
         host = inst.items[cell.item]
@@ -206,34 +236,12 @@ def filled_cells(inst: Instance, cache: NFPCache, cells: Sequence[Cell],
                          key=lambda k: -inst.items[k].area)
         members = [(cell.item, float(r), tuple(o)) for r, o in zip(cell.rotations, cell.offsets)]
         near = _neighbours(cell)
-        others = near[np.any(near != 0, axis=1)]
-        fillers = []
         # what the members leave of the cell's box: a filler's outline must fit in it
         spare = float(np.prod(cell.box[2:] - cell.box[:2])) - len(cell.rotations) * host.area
-        for _ in range(FILLERS):
-            found = None
-            for k, r in ((k, float(r)) for k in smaller if inst.items[k].area < spare for r in rotations[k]):
-                own = rotated_box(inst, k, r)
-                lo, hi = cell.box[:2] - own[:2], cell.box[2:] - own[2:]
-                if (hi - lo <= 2 * depth).any():
-                    continue
-                blocked = []
-                for km, rm, om in members:
-                    nfp = region(km, rm, k, r)
-                    x0, y0, x1, y1 = nfp.bounds
-                    for dx, dy in near + om:
-                        if x0 + dx < hi[0] and x1 + dx > lo[0] and y0 + dy < hi[1] and y1 + dy > lo[1]:
-                            blocked.append(shapely.affinity.translate(nfp, dx, dy))
-                free = shapely.box(*lo, *hi).difference(shapely.union_all(blocked))
-                if free.is_empty:
-                    continue
-                piece = max(getattr(free, "geoms", [free]), key=lambda g: g.area)
-                centre, edge = np.asarray(shapely.maximum_inscribed_circle(piece, depth / 10).coords)
-                if np.hypot(*(edge - centre)) < depth or \
-                        shapely.contains_xy(region(k, r, k, r), *others.T).any():   # its own copies in other cells
-                    continue
-                found = (k, r, (float(centre[0]), float(centre[1])))
-                break
+        fillers = []
+        while len(fillers) < FILLERS:
+            found = next(((k, r, p) for k in smaller if inst.items[k].area < spare for r in map(float, rotations[k])
+                          if (p := _pocket(inst, region, cell, members, near, k, r)) is not None), None)
             if found is None:
                 break
             members.append(found)
