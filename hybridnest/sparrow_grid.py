@@ -19,7 +19,7 @@ import argparse
 import math
 import sys
 import time
-from concurrent.futures import ProcessPoolExecutor
+from concurrent.futures import ProcessPoolExecutor, as_completed
 from pathlib import Path
 
 import numpy as np
@@ -91,13 +91,16 @@ def strip_run(inst: Instance, budget_s: float, cores: int, seed: int) -> tuple[S
     t0 = time.perf_counter()
     layout = run_sparrow(inst, inst.panel.height - 2 * inst.margin, max(MIN_RUN_S, int(budget_s)), seed, cores)
     sol = make_solution(inst, layout)
-    sol.stats = {"solver": "sparrow-strip", "budget_s": budget_s, "wall_s": round(time.perf_counter() - t0, 3),
-                 "cores": cores, "seed": seed, "runs": 1}
+    wall = round(time.perf_counter() - t0, 3)
+    sol.stats = {"solver": "sparrow-strip", "budget_s": budget_s, "wall_s": wall,
+                 "cores": cores, "seed": seed, "runs": 1, "history": [[wall, round(sol.occupancy, 6)]]}
     return sol, sol.stats
 
 
 def grid_search(inst: Instance, budget_s: float, cores: int, seed: int) -> tuple[Solution, dict]:
-    """Strip mode runs Sparrow once at the fixed height; otherwise the seed's height grid."""
+    """Strip mode runs Sparrow once at the fixed height; otherwise the seed's height grid. The
+    stats' `history` holds [seconds since the start, occupancy] at each new best (as a
+    hybridnest solution's anytime record)."""
     if inst.panel.height is not None:
         return strip_run(inst, budget_s, cores, seed)
     if inst.panel.bounded or inst.margin:
@@ -107,22 +110,24 @@ def grid_search(inst: Instance, budget_s: float, cores: int, seed: int) -> tuple
     hi = max(sum(diameter(it.outline) * it.quantity for it in inst.items), lo * 1.01)
     best: list = [None, 0.0]
     runs = [0]
+    history: list[list[float]] = []   # [seconds since the start, occupancy] at each new best
 
     def sweep(heights: np.ndarray, share_s: float) -> np.ndarray:
         rounds = math.ceil(len(heights) / cores)
         seconds = max(MIN_RUN_S, int(share_s / rounds))
-        jobs = [(inst, float(h), seconds, seed * 1000 + k) for k, h in enumerate(heights)]
-        with ProcessPoolExecutor(cores) as pool:
-            layouts = list(pool.map(_attempt, *zip(*jobs)))
         occ = np.zeros(len(heights))
-        for k, layout in enumerate(layouts):
-            if layout is None:
-                continue
-            sol = make_solution(inst, layout)
-            runs[0] += 1
-            occ[k] = sol.occupancy
-            if sol.occupancy > best[1] and not sol.problems():
-                best[0], best[1] = sol, sol.occupancy
+        with ProcessPoolExecutor(cores) as pool:
+            runs_at = {pool.submit(_attempt, inst, float(h), seconds, seed * 1000 + k): k for k, h in enumerate(heights)}
+            for done in as_completed(runs_at):
+                layout = done.result()
+                if layout is None:
+                    continue
+                sol = make_solution(inst, layout)
+                runs[0] += 1
+                occ[runs_at[done]] = sol.occupancy
+                if sol.occupancy > best[1] and not sol.problems():
+                    best[0], best[1] = sol, sol.occupancy
+                    history.append([round(time.perf_counter() - t0, 3), round(sol.occupancy, 6)])
         return occ
 
     coarse = np.linspace(lo, hi, COARSE_HEIGHTS)
@@ -138,7 +143,8 @@ def grid_search(inst: Instance, budget_s: float, cores: int, seed: int) -> tuple
         raise RuntimeError("Sparrow found no layout at any height")
     sol = best[0]
     sol.stats = {"solver": "sparrow-grid", "budget_s": budget_s, "wall_s": round(wall, 3), "cores": cores,
-                 "seed": seed, "runs": runs[0], "height_range": [lo, hi], "best_coarse_height": h_star}
+                 "seed": seed, "runs": runs[0], "height_range": [lo, hi], "best_coarse_height": h_star,
+                 "history": history}
     return sol, sol.stats
 
 

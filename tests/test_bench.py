@@ -83,3 +83,20 @@ def test_solver_with_its_own_budget():
     md = bench.tables(rows, 60.0)
     assert "| p4 | sparrow-grid@300s | 1 | +3.00 | +3.00 | 1/0 | 0 |" in md
     assert "| p4 | hybridnest | 1 | +2.00 | +2.00 | 1/0 | 0 |" in md
+
+
+def test_anytime_curves_read_each_run_s_history_and_resume(tmp_path):
+    solvers = "hybridnest,sparrow-grid" if importlib.util.find_spec("spyrrow") else "hybridnest"
+    script = Path(__file__).resolve().parent.parent / "scripts" / "bench_anytime.py"
+    out = tmp_path / "anytime.csv"
+    args = [sys.executable, str(script), "--budget", "3", "--checkpoints", "1,3", "--kits", "examples/pcb4.json",
+            "--solvers", solvers, "--out", str(out)]
+    p = subprocess.run(args, capture_output=True, text=True)
+    assert p.returncode == 0, p.stderr
+    rows = list(csv.DictReader(out.open()))
+    assert [r["solver"] for r in rows] == solvers.split(",")
+    for r in rows:   # the best by the budget's end is the final layout, and bests only grow
+        assert float(r["at_3s"]) == pytest.approx(float(r["final"]), abs=1e-6)
+        assert r["at_1s"] == "" or float(r["at_1s"]) <= float(r["at_3s"])
+    again = subprocess.run(args, capture_output=True, text=True)
+    assert again.returncode == 0 and again.stdout == p.stdout and len(list(csv.DictReader(out.open()))) == len(rows)
