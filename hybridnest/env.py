@@ -62,10 +62,12 @@ def relative_rotation(k: int, bins: int = ROTATION_BINS) -> float:
     return k * 360.0 / bins - 180.0
 
 
-def rotation_bin(current: float, target: float) -> int:
-    """The relative rotation bin that turns `current` into `target` (the inverse of `relative_rotation`)."""
-    delta = (target - current + 180.0) % 360.0 - 180.0
-    return int(round((delta + 180.0) * ROTATION_BINS / 360.0)) % ROTATION_BINS
+def rotation_bin(current: float, target):
+    """The relative rotation bin that turns `current` into `target` (the inverse of
+    `relative_rotation`); for an array of targets, one bin each."""
+    delta = (np.asarray(target, dtype=np.float64) - current + 180.0) % 360.0 - 180.0
+    bins = np.round((delta + 180.0) * ROTATION_BINS / 360.0).astype(np.int64) % ROTATION_BINS
+    return int(bins) if bins.ndim == 0 else bins
 
 
 def boundary_patches(rings: list[np.ndarray], tokens: int = NFP_TOKENS,
@@ -115,9 +117,7 @@ class LayoutView:
 
     def legal_bins(self, layout: Layout, c: int) -> np.ndarray:
         """The relative rotation bins that turn copy c onto one of its allowed rotations."""
-        allowed = np.asarray(self.allowed[self.inst.copies[c]], dtype=np.float64)
-        delta = (allowed - float(layout.rotation[c]) + 180.0) % 360.0 - 180.0
-        return np.unique(np.round((delta + 180.0) * ROTATION_BINS / 360.0).astype(np.int64) % ROTATION_BINS)
+        return np.unique(rotation_bin(float(layout.rotation[c]), self.allowed[self.inst.copies[c]]))
 
     def target_rotation(self, layout: Layout, c: int, k: int) -> float:
         """The allowed rotation nearest to the copy's rotation turned by bin k."""

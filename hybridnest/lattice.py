@@ -89,6 +89,21 @@ def _region(rings: list[Ring], scale: float) -> shapely.Geometry:
     return shapely.difference(outer, shapely.union_all(holes)) if holes else outer
 
 
+# region(fixed item, its rotation, moving item, its rotation): their NFP as a shapely region
+Region = Callable[[int, float, int, float], shapely.Geometry]
+
+
+def _regions(cache: NFPCache) -> Region:
+    """The cache's NFPs as shapely regions (`_region`), each built once."""
+    built: dict[tuple[int, float, int, float], shapely.Geometry] = {}
+
+    def region(ki: int, ri: float, kj: int, rj: float) -> shapely.Geometry:
+        if (ki, ri, kj, rj) not in built:
+            built[ki, ri, kj, rj] = _region(cache.oriented(ki, ri, kj, rj).rings, cache.scale)
+        return built[ki, ri, kj, rj]
+    return region
+
+
 def _first_free(region: shapely.Geometry, origin: tuple[float, float], direction: tuple[float, float],
                 length: float) -> float:
     """How far along the ray from `origin` the first point outside `region` lies (inf: none)."""
@@ -146,12 +161,10 @@ def lattice_cells(inst: Instance, cache: NFPCache, k: int, rotations: Sequence[f
     """Item k's lattices at each of `rotations` (its own axes, say), single copies and pairs with
     the second copy turned by half a turn at the PAIR_OFFSETS poses of least pair box; densest
     first. Reads only the item's NFPs with itself."""
-    regions: dict[tuple[float, float], shapely.Geometry] = {}
+    nfp_region = _regions(cache)
 
     def region(ri: float, rj: float) -> shapely.Geometry:   # every pair pose reads the same four
-        if (ri, rj) not in regions:
-            regions[ri, rj] = _region(cache.oriented(k, ri, k, rj).rings, cache.scale)
-        return regions[ri, rj]
+        return nfp_region(k, ri, k, rj)
 
     cells = []
     for r in rotations:
@@ -183,10 +196,6 @@ def _neighbours(cell: Cell) -> np.ndarray:
         shifts = ((0.0,) if j % 2 == 0 else (cell.shift, -cell.shift)) if cell.zigzag else (j * cell.shift,)
         out += [(i * cell.pitch + s, j * cell.rise) for s in shifts for i in range(-cols, cols + 1)]
     return np.unique(np.array(out), axis=0)
-
-
-# region(fixed item, its rotation, moving item, its rotation): their NFP as a shapely region
-Region = Callable[[int, float, int, float], shapely.Geometry]
 
 
 def _pocket(inst: Instance, region: Region, cell: Cell, members: list, near: np.ndarray,
@@ -222,13 +231,7 @@ def filled_cells(inst: Instance, cache: NFPCache, cells: Sequence[Cell],
     """The cells whose pockets take copies of smaller items (at `rotations[item]`), with up to
     FILLERS of them each, larger items first, each where `_pocket` puts it (clear of the
     members and the earlier fillers in every neighbouring cell). Reads NFPs only."""
-    regions: dict[tuple[int, float, int, float], shapely.Geometry] = {}
-
-    def region(ki: int, ri: float, kj: int, rj: float) -> shapely.Geometry:
-        if (ki, ri, kj, rj) not in regions:
-            regions[ki, ri, kj, rj] = _region(cache.oriented(ki, ri, kj, rj).rings, cache.scale)
-        return regions[ki, ri, kj, rj]
-
+    region = _regions(cache)
     out = []
     for cell in cells:
         host = inst.items[cell.item]
