@@ -25,6 +25,7 @@ from typing import Callable, Sequence
 
 import numpy as np
 import shapely
+from manifold3d import CrossSection
 
 from .constants import COLLISION_MARGIN
 from .geometry import Ring, angle_gaps, region, region_rings, signed_area
@@ -80,13 +81,37 @@ def box_cell(inst: Instance, k: int, rotation: float) -> Cell:
     return Cell(k, (float(rotation),), offsets, float(w), 0.0, float(h), box)
 
 
+def _shapely(section: CrossSection, scale: float) -> shapely.Geometry:
+    """A region of the engine (geometry.region, at `scale`) as a shapely (Multi)Polygon for
+    queries: each of its components' outline with its holes, so shapely unions nothing."""
+    parts = []
+    for component in section.decompose():
+        rings = region_rings(component, scale)
+        outline = next(r for r in rings if signed_area(r) > 0)
+        parts.append(shapely.Polygon(outline, [r for r in rings if signed_area(r) < 0]))
+    return shapely.MultiPolygon(parts) if len(parts) != 1 else parts[0]
+
+
+def _rings(geometry: shapely.Geometry) -> list[Ring]:
+    """A shapely region's rings, outlines CCW and holes CW (as `region` reads them)."""
+    rings, oriented = [], shapely.orient_polygons(geometry)
+    for polygon in getattr(oriented, "geoms", [oriented]):
+        if not polygon.is_empty:
+            rings += [np.asarray(ring.coords)[:-1] for ring in (polygon.exterior, *polygon.interiors)]
+    return rings
+
+
+def _union(geometries: Sequence[shapely.Geometry], scale: float) -> shapely.Geometry:
+    """The union of shapely regions through the engine's positive-winding union: GEOS's
+    union_all has dropped part of one of four overlapping NFPs (a lattice step then read as
+    clear where copies overlap)."""
+    return _shapely(region([r for g in geometries for r in _rings(g)], scale), scale)
+
+
 def _region(rings: list[Ring], scale: float) -> shapely.Geometry:
     """An NFP's rings (positive winding, as the engine reads them: rings may overlap) as one
     shapely region, through the engine's own union (geometry.region) at the cache's scale."""
-    clean = region_rings(region(rings, scale), scale)
-    outer = shapely.union_all([shapely.Polygon(r) for r in clean if signed_area(r) > 0])
-    holes = [shapely.Polygon(r) for r in clean if signed_area(r) < 0]
-    return shapely.difference(outer, shapely.union_all(holes)) if holes else outer
+    return _shapely(region(rings, scale), scale)
 
 
 # region(fixed item, its rotation, moving item, its rotation): their NFP as a shapely region
@@ -115,19 +140,19 @@ def _first_free(region: shapely.Geometry, origin: tuple[float, float], direction
     return min(starts, default=math.inf)
 
 
-def _lattice(inst: Instance, region: Callable[[float, float], shapely.Geometry], k: int,
+def _lattice(inst: Instance, region: Callable[[float, float], shapely.Geometry], scale: float, k: int,
              rotations: tuple[float, ...], offsets: np.ndarray) -> Cell | None:
     """The cell's densest lattice with a along x (None where the rays find no free point);
     `region(ri, rj)`: the item's NFP at rotation ri for its copy at rj, as a shapely region."""
-    overlap = shapely.union_all([shapely.affinity.translate(region(ri, rj), *(oi - oj))
-                                 for ri, oi in zip(rotations, offsets) for rj, oj in zip(rotations, offsets)])
+    overlap = _union([shapely.affinity.translate(region(ri, rj), *(oi - oj))
+                      for ri, oi in zip(rotations, offsets) for rj, oj in zip(rotations, offsets)], scale)
     x0, y0, x1, y1 = overlap.bounds
     slack = LATTICE_SLACK * inst.length_scale
     pitch = _first_free(overlap, (0.0, 0.0), (1.0, 0.0), 2 * (x1 - x0) + 1) + slack
     if not math.isfinite(pitch):
         return None
     reach = int(math.ceil((x1 - x0) / pitch)) + 1
-    row = shapely.union_all([shapely.affinity.translate(overlap, m * pitch, 0.0) for m in range(-reach, reach + 1)])
+    row = _union([shapely.affinity.translate(overlap, m * pitch, 0.0) for m in range(-reach, reach + 1)], scale)
     m = np.arange(-2 * reach, 2 * reach + 1)
 
     def clear(dx: float, y: float) -> bool:
@@ -169,7 +194,7 @@ def lattice_cells(inst: Instance, cache: NFPCache, k: int, rotations: Sequence[f
     cells = []
     for r in rotations:
         r = float(r)
-        single = _lattice(inst, region, k, (r,), np.zeros((1, 2)))
+        single = _lattice(inst, region, cache.scale, k, (r,), np.zeros((1, 2)))
         if single is not None:
             cells.append(single)
         t = _turned(inst, k, r)
@@ -179,7 +204,7 @@ def lattice_cells(inst: Instance, cache: NFPCache, k: int, rotations: Sequence[f
         poses = np.vstack([ring for ring in cache.oriented(k, r, k, t).rings if signed_area(ring) > 0])
         pair_box = np.prod(np.maximum(a[2:], b[2:] + poses) - np.minimum(a[:2], b[:2] + poses), axis=1)
         for i in np.argsort(pair_box, kind="stable")[:PAIR_OFFSETS]:
-            pair = _lattice(inst, region, k, (r, t), np.vstack([np.zeros(2), poses[i]]))
+            pair = _lattice(inst, region, cache.scale, k, (r, t), np.vstack([np.zeros(2), poses[i]]))
             if pair is not None:
                 cells.append(pair)
     return sorted(cells, key=lambda c: -c.density(inst))
@@ -198,7 +223,7 @@ def _neighbours(cell: Cell) -> np.ndarray:
     return np.unique(np.array(out), axis=0)
 
 
-def _pocket(inst: Instance, region: Region, cell: Cell, members: list, near: np.ndarray,
+def _pocket(inst: Instance, nfp_region: Region, scale: float, cell: Cell, members: list, near: np.ndarray,
             k: int, r: float) -> tuple[float, float] | None:
     """Where in the cell a copy of item k at rotation r clears every copy of the lattice (the
     cells' `members`, item, rotation and offset, at the translations `near`) and its own copies
@@ -211,17 +236,18 @@ def _pocket(inst: Instance, region: Region, cell: Cell, members: list, near: np.
         return None
     blocked = []
     for km, rm, om in members:
-        nfp = region(km, rm, k, r)
+        nfp = nfp_region(km, rm, k, r)
         x0, y0, x1, y1 = nfp.bounds
         blocked += [shapely.affinity.translate(nfp, dx, dy) for dx, dy in near + om
                     if x0 + dx < hi[0] and x1 + dx > lo[0] and y0 + dy < hi[1] and y1 + dy > lo[1]]
-    free = shapely.box(*lo, *hi).difference(shapely.union_all(blocked))
+    box = np.array([lo, (hi[0], lo[1]), hi, (lo[0], hi[1])])
+    free = _shapely(region([box], scale) - region([ring for g in blocked for ring in _rings(g)], scale), scale)
     if free.is_empty:
         return None
     piece = max(getattr(free, "geoms", [free]), key=lambda g: g.area)
     centre, edge = np.asarray(shapely.maximum_inscribed_circle(piece, depth / 10).coords)
     others = near[np.any(near != 0, axis=1)]
-    if np.hypot(*(edge - centre)) < depth or shapely.contains_xy(region(k, r, k, r), *others.T).any():
+    if np.hypot(*(edge - centre)) < depth or shapely.contains_xy(nfp_region(k, r, k, r), *others.T).any():
         return None
     return float(centre[0]), float(centre[1])
 
@@ -244,7 +270,7 @@ def filled_cells(inst: Instance, cache: NFPCache, cells: Sequence[Cell],
         fillers = []
         while len(fillers) < FILLERS:
             found = next(((k, r, p) for k in smaller if inst.items[k].area < spare for r in map(float, rotations[k])
-                          if (p := _pocket(inst, region, cell, members, near, k, r)) is not None), None)
+                          if (p := _pocket(inst, region, cache.scale, cell, members, near, k, r)) is not None), None)
             if found is None:
                 break
             members.append(found)

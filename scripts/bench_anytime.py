@@ -74,8 +74,10 @@ def main() -> None:
                         raise SystemExit(f"{name} {solver}: {p.stderr.strip()[-400:]}")
                     sol = json.loads(Path(sol_path).read_text())
                 history = sol["stats"]["history"]
+                # at the budget itself the run's answer: its last best may carry a time a little
+                # past it (a worker finishing its move)
                 row = {"kit": name, "solver": solver, "budget_s": opts.budget, "final": sol["occupancy"],
-                       **{f"at_{t:g}s": at(history, t) for t in checkpoints}}
+                       **{f"at_{t:g}s": at(history, t) if t < opts.budget else sol["occupancy"] for t in checkpoints}}
                 with out.open("a", newline="") as f:
                     csv.DictWriter(f, fieldnames=fields).writerow(row)
             cells = [row.get(f"at_{t:g}s") for t in checkpoints]

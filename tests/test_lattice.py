@@ -4,7 +4,7 @@ they are known, and every lattice layout is valid."""
 import math
 
 import numpy as np
-from hypothesis import given, settings
+from hypothesis import example, given, settings
 from hypothesis import strategies as st
 
 from hybridnest import load_instance
@@ -70,6 +70,7 @@ def test_lattice_layouts_are_valid_and_beat_box_shelves_on_discs():
 
 @settings(max_examples=15, deadline=None)
 @given(st.integers(5, 14), st.integers(0, 10_000), st.integers(2, 9), st.floats(0.0, 2.0))
+@example(6, 120, 6, 2.0)   # GEOS's union_all dropped part of a pair cell's four NFPs (lattice._union)
 def test_lattice_layouts_of_random_outlines_are_valid(n, seed, quantity, spacing):
     inst = kit((star(n, seed).tolist(), quantity), (star(n, seed + 1).tolist(), 1), spacing=spacing)
     cache = NFPCache(inst)

@@ -150,10 +150,10 @@ def run_worker(inst: Instance, seed: int, worker: int, budget_s: float | None, m
             some = rng.permutation(len(cells[k]))[:int(rng.integers(1, len(cells[k]) + 1))]
             options.append(cells[k] if res.episodes == 0 and worker == 0 else [cells[k][i] for i in some])
         layout = lattice_layout(inst, options)
-        # a guard, not a design: tests/test_lattice.py's property test found a filled lattice
-        # (random stars, 2 mm spacing) whose copies sit closer than the spacing; until that is
-        # fixed in lattice.py, such a start is not taken
-        return None if layout is None or layout_problems(inst, layout) else layout
+        if DEBUG_CHECKS and layout is not None:
+            problems = layout_problems(inst, layout)
+            assert not problems, f"an invalid lattice start: {problems[0]}"
+        return layout
 
     # the best episode of each kind of fresh start: a kind goes on only while it pays, judged
     # once each kind has ended an episode. Rows of boxes suit boards, not coastlines; and where
