@@ -262,7 +262,7 @@ def test_search_teacher_asks_for_the_way_back_to_the_search_best_layout():
     from hybridnest.search.teacher import search_samples
 
     kits = KitSource([load_instance(EXAMPLES / "pcb4.json")])
-    samples = search_samples(kits, 12, seed=0, improving_only=True, budget_s=0.5)
+    samples = search_samples(kits, 12, seed=0, improving_only=True, moves=300)
     assert len(samples) == 12
     for s in samples:
         assert s["bound"].valid[s["place"] // PATCH]
@@ -273,3 +273,40 @@ def test_search_teacher_asks_for_the_way_back_to_the_search_best_layout():
     model = ActorCritic()
     losses = imitate(model, imitation_batch(samples), epochs=6, lr=1e-3, minibatch=4, seed=0, log=lambda _: None)
     assert losses[-1] < losses[0]
+
+
+def test_teach_stores_seeded_shards_that_resume_and_train(tmp_path):
+    """`hybridnest teach` draws its samples in seeded shards: a lost shard is drawn again to the
+    same bytes, a folder of other settings is refused (one line, exit 2), and `train
+    --imitation-data` clones the stored samples."""
+    import json
+    import subprocess
+    import sys
+
+    from hybridnest.policy.imitation import stored_samples
+    from hybridnest.search.teacher import SHARD
+
+    def cli(*args):
+        return subprocess.run([sys.executable, "-m", "hybridnest", *args], capture_output=True, text=True,
+                              timeout=600, cwd=EXAMPLES.parent)
+
+    data = tmp_path / "teach"
+    teach = ["teach", "--teacher", "heuristic", "--instances", str(EXAMPLES / "pcb4.json"), "--out", str(data)]
+    p = cli(*teach, "--samples", str(SHARD + 1))
+    assert p.returncode == 0, p.stderr[-2000:]
+    shards = sorted(data.glob("shard_*.pkl"))
+    assert len(shards) == 2 and len(stored_samples(data, SHARD + 1)) == SHARD + 1
+    drawn = shards[1].read_bytes()
+    shards[1].unlink()
+    p = cli(*teach, "--samples", str(SHARD + 1))
+    assert p.returncode == 0 and "1 of 2 shards" in p.stderr and shards[1].read_bytes() == drawn
+    p = cli(*teach, "--samples", str(SHARD + 1), "--seed", "1")
+    assert p.returncode == 2 and len(p.stderr.strip().splitlines()) == 1
+    cfg = tmp_path / "ppo.json"
+    cfg.write_text(json.dumps({"episode_steps": 6, "warmup_steps": 2, "minibatch_size": 4, "update_epochs": 1,
+                               "imitation_epochs": 1}))
+    p = cli("train", "--instances", str(EXAMPLES / "pcb4.json"), "--envs", "2", "--env-workers", "1", "--steps", "12",
+            "--imitation", str(SHARD + 1), "--imitation-data", str(data), "--config", str(cfg),
+            "--out", str(tmp_path / "ck.pt"))
+    assert p.returncode == 0 and "imitation epoch 1/1" in p.stderr, p.stderr[-2000:]
+    assert torch.load(tmp_path / "ck.pt", weights_only=False)["args"]["imitation_data"] == str(data)

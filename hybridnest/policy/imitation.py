@@ -7,10 +7,14 @@ the ∂F point nearest to where it went. The teacher is handed to `ppo.train` as
 search's heuristic is hybridnest/search/teacher.py), so the arrows run one way: search -> policy
 -> core. Then PPO improves on that prior with the seed's MDP unchanged; optionally the same
 cross-entropy stays in PPO's loss (`Args.imitation_coef`), so the prior is not washed out while
-the sparse max-reward is still being found.
+the sparse max-reward is still being found. Samples drawn ahead of training (`hybridnest teach`,
+hybridnest/search/teacher.py's `store_samples`) are read back by `stored_samples`.
 """
 
 from __future__ import annotations
+
+import pickle
+from pathlib import Path
 
 import torch
 
@@ -26,6 +30,19 @@ def imitation_batch(samples: list[dict]) -> dict:
     for key in ("item", "rotation", "place"):
         data[key] = torch.tensor([s[key] for s in samples])
     return data
+
+
+def stored_samples(folder: str | Path, count: int) -> list[dict]:
+    """The first `count` samples stored in `folder` (its shards in order, as `hybridnest teach`
+    wrote them)."""
+    out: list[dict] = []
+    for shard in sorted(Path(folder).glob("shard_*.pkl")):
+        if len(out) >= count:
+            break
+        out += pickle.loads(shard.read_bytes())
+    if len(out) < count:
+        raise ValueError(f"{folder}: {len(out)} samples stored, {count} asked (run `hybridnest teach` further)")
+    return out[:count]
 
 
 def imitation_loss(out: dict) -> torch.Tensor:

@@ -39,7 +39,7 @@ from torch import nn
 from hybridnest.env import KitSource, VecEnv
 
 from .actor_critic import ActorCritic, boundary_batch, observation_batch, save_policy
-from .imitation import imitate, imitation_batch, imitation_loss
+from .imitation import imitate, imitation_batch, imitation_loss, stored_samples
 from .pot import ModelConfig
 
 # (kits, count, seed, improving_only=...) -> samples of hybridnest/policy/imitation.py's form
@@ -79,6 +79,7 @@ class Args:
     imitation_coef: float = 0.0     # weight of that cross-entropy kept in PPO's loss (0: pure PPO)
     imitation_improving_only: bool = False   # clone only the teacher's moves that lowered the cost
     imitation_teacher: str = "heuristic"     # which teacher (the caller's; hybridnest/search/teacher.py's TEACHERS)
+    imitation_data: str = ""        # a folder of samples `hybridnest teach` stored (read instead of the teacher)
 
     @property
     def steps_per_update(self) -> int:
@@ -333,11 +334,14 @@ def train(args: Args, kits: KitSource, out: Path, resume: Path | None = None, lo
         start_update, wall0 = ckpt["update"], ckpt["wall_s"]
     imitation = None
     if args.imitation_samples > 0 and (resume is None or args.imitation_coef > 0):
-        if teacher is None:
-            raise ValueError("imitation_samples > 0 needs a teacher to draw them from")
-        # the samples are seeded, so a resumed run rebuilds the same ones for its auxiliary loss
-        imitation = imitation_batch(teacher(kits, args.imitation_samples, args.seed + 1000 * rank,
-                                            improving_only=args.imitation_improving_only))
+        if args.imitation_data:
+            samples = stored_samples(args.imitation_data, args.imitation_samples)
+        elif teacher is None:
+            raise ValueError("imitation_samples > 0 needs a teacher or stored samples to draw them from")
+        else:   # the samples are seeded, so a resumed run rebuilds the same ones for its auxiliary loss
+            samples = teacher(kits, args.imitation_samples, args.seed + 1000 * rank,
+                              improving_only=args.imitation_improving_only)
+        imitation = imitation_batch(samples)
     if resume is None and imitation is not None and rank == 0:
         # only rank 0 imitates: DDP (below) starts every rank from rank 0's weights
         imitate(core, imitation, args.imitation_epochs, args.imitation_lr, args.minibatch_size, args.seed, log=log)

@@ -7,15 +7,28 @@ the resampled ∂F, the point nearest to the exact least-cost placement. They co
 trajectories (moves kept when not worse), so states look like those of a real search.
 
 `search` (expert iteration, issue 20): the full search (compression, elites, final phase) solves a
-drawn kit for a few seconds, and each sample displaces one copy of its best layout to a random pose
-on its ∂F and asks for the way back: that copy, the rotation bin to its best rotation and the ∂F
-point nearest its best translation. The policy then learns what survives into the search's best
-layouts, which no single heuristic move knows.
+drawn kit for SEARCH_TEACHER_MOVES moves, and each sample displaces one copy of its best layout as a search
+move would (a rotation the search's proposal draws from the best one: kept, nudged, aligned or
+fresh; a ∂F point among those nearest its best translation) and asks for the way back: that
+copy, the rotation bin to its best rotation and the ∂F point nearest its best translation. The
+policy then learns what survives into the search's best layouts, which no single heuristic move
+knows. (Round 1 displaced copies to uniformly random poses: the way back's rotation was near
+random too, and the rotation head did not learn, 6.0 nats against a uniform 6.58.)
+
+`store_samples` (`hybridnest teach`) draws a teacher's samples into a folder in seeded shards, so
+a long generation runs in the background, resumes where it stopped and trains any number of
+runs (`hybridnest train --imitation-data`, read by hybridnest/policy/imitation.py's
+`stored_samples`).
 
 They live here, not in policy/, because they drive the search: policy/ never imports search/.
 """
 
 from __future__ import annotations
+
+import json
+import os
+import pickle
+from pathlib import Path
 
 import numpy as np
 
@@ -29,8 +42,11 @@ from .config import SearchConfig
 from .driver import run_worker
 from .proposals import RotationProposal, pick_copy
 
-SEARCH_TEACHER_S = 4.0   # search seconds per kit whose best layout teaches (one worker)
+SHARD = 64               # samples a stored shard holds: what a stopped `store_samples` redoes at most
+SEARCH_TEACHER_MOVES = 4000   # moves of the search per kit whose best layout teaches (one worker; a
+                              # move count, not seconds, so the samples are the same on any machine)
 DISPLACED = 32           # samples per best layout: one copy displaced each
+DISPLACE_NEAR = 0.25     # share of the ∂F points nearest its best translation a displaced copy goes to
 
 
 def _sample(view: LayoutView, cache: NFPCache, layout: Layout, c: int, k: int, target: np.ndarray,
@@ -52,7 +68,8 @@ def heuristic_samples(kits: KitSource, count: int, seed: int, episode_moves: int
     out: list[dict] = []
     while len(out) < count:
         inst = kits.draw(rng)
-        cache, view, rotations = NFPCache(inst), LayoutView(inst), RotationProposal(inst, cfg)
+        cache, rotations = NFPCache(inst), RotationProposal(inst, cfg)
+        view = LayoutView(inst, rotations.allowed)   # the rotations the search (and the masked policy) may give
         layout = construct(inst, cache, rotations.draw, rng)
         cost = best_cost = layout_cost(inst, layout)
         for t in range(episode_moves):
@@ -76,7 +93,7 @@ def heuristic_samples(kits: KitSource, count: int, seed: int, episode_moves: int
 
 
 def search_samples(kits: KitSource, count: int, seed: int, improving_only: bool = False,
-                   budget_s: float = SEARCH_TEACHER_S) -> list[dict]:
+                   moves: int = SEARCH_TEACHER_MOVES) -> list[dict]:
     """`count` samples of the way back to the full search's best layouts (the module's `search`
     teacher). With `improving_only`, only those whose displaced layout costs more than the best
     (the way back is an improvement; a displacement into an equally good pose teaches nothing)."""
@@ -85,16 +102,18 @@ def search_samples(kits: KitSource, count: int, seed: int, improving_only: bool 
     out: list[dict] = []
     while len(out) < count:
         inst = kits.draw(rng)
-        best = run_worker(inst, int(rng.integers(2**31)), 0, budget_s, None, cfg).layout
+        best = run_worker(inst, int(rng.integers(2**31)), 0, None, moves, cfg).layout
         best_cost = layout_cost(inst, best)
-        cache, view, rotations = NFPCache(inst), LayoutView(inst), RotationProposal(inst, cfg)
+        cache, rotations = NFPCache(inst), RotationProposal(inst, cfg)
+        view = LayoutView(inst, rotations.allowed)
         for _ in range(DISPLACED):
             c = int(rng.integers(len(inst.copies)))
-            away = rotations.fresh(inst.copies[c], rng)
+            away = rotations.draw(inst.copies[c], float(best.rotation[c]), rng)
             _, pts = view.boundary(cache, best, c, away)
             if not len(pts):
                 continue
-            displaced = best.moved(c, away, pts[int(rng.integers(len(pts)))])
+            near = np.argsort(np.hypot(*(pts - best.translation[c]).T))[:max(1, int(DISPLACE_NEAR * len(pts)))]
+            displaced = best.moved(c, away, pts[int(rng.choice(near))])
             if improving_only and layout_cost(inst, displaced) <= best_cost * (1 + 1e-9):
                 continue
             k = rotation_bin(away, float(best.rotation[c]))
@@ -106,3 +125,40 @@ def search_samples(kits: KitSource, count: int, seed: int, improving_only: bool 
 
 
 TEACHERS = {"heuristic": heuristic_samples, "search": search_samples}   # Args.imitation_teacher
+
+
+def _shard_path(folder: Path, s: int) -> Path:
+    return folder / f"shard_{s:05d}.pkl"
+
+
+def _store_shard(kits: KitSource, teacher: str, seed: int, s: int, improving_only: bool, folder: Path) -> None:
+    """Shard s: SHARD samples of the teacher drawn with the seed (seed, s)."""
+    samples = TEACHERS[teacher](kits, SHARD, int(np.random.SeedSequence([seed, s]).generate_state(1)[0]),
+                                improving_only=improving_only)
+    path = _shard_path(folder, s)
+    part = path.with_suffix(".part")
+    part.write_bytes(pickle.dumps(samples, protocol=pickle.HIGHEST_PROTOCOL))
+    os.replace(part, path)   # a shard is there whole or not at all
+
+
+def store_samples(kits: KitSource, teacher: str, count: int, seed: int, folder: Path,
+                  improving_only: bool = False, jobs: int = 1, about: dict | None = None, log=print) -> int:
+    """Store `count` samples of `teacher` (TEACHERS) in `folder` as ceil(count / SHARD) shards,
+    shard s drawn with seed (seed, s): a stopped call resumes at the shards it lacks and any split
+    into calls or `jobs` stores the same samples. `about` (the kits' description) goes with the
+    teacher and seed into the folder's teach.json; a folder made with other settings is refused.
+    Returns the number of shards written by this call."""
+    from joblib import Parallel, delayed
+
+    folder.mkdir(parents=True, exist_ok=True)
+    settings = {"teacher": teacher, "seed": seed, "improving_only": improving_only, "shard": SHARD,
+                "kits": about or {}}
+    record = folder / "teach.json"
+    if record.exists() and json.loads(record.read_text()) != settings:
+        raise ValueError(f"{folder}: its samples were drawn with other settings ({record})")
+    record.write_text(json.dumps(settings, indent=1) + "\n")
+    shards = -(-count // SHARD)
+    todo = [s for s in range(shards) if not _shard_path(folder, s).exists()]
+    log(f"{folder}: {len(todo)} of {shards} shards of {SHARD} samples to draw")
+    Parallel(n_jobs=jobs)(delayed(_store_shard)(kits, teacher, seed, s, improving_only, folder) for s in todo)
+    return len(todo)
