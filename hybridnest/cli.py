@@ -320,6 +320,12 @@ def _cmd_study(args) -> int:
 TIERS = {"p4": 4, "p8": 8}
 
 
+def _kits_info(args) -> dict:
+    """Where `train` and `teach` draw kits from, as their flags say (the `info` of `_training_kits`,
+    kept in a checkpoint and a teach folder's record)."""
+    return {"tier": args.tier, "instances": args.instances or [], "dataset": None if args.instances else args.dataset}
+
+
 def _training_kits(info: dict):
     """The kits a training run or a teacher draws from: `info` holds either `instances` (paths)
     or a `dataset` and a `tier`."""
@@ -370,7 +376,7 @@ def _cmd_train(args) -> int:
                       "imitation_data": args.imitation_data or "", **overrides})
         if run.imitation_data and not Path(run.imitation_data, "teach.json").exists():
             raise InputError(f"--imitation-data: {run.imitation_data}: no samples stored there (hybridnest teach)")
-        info = {"tier": args.tier, "instances": args.instances or [], "dataset": None if args.instances else args.dataset}
+        info = _kits_info(args)
     if run.num_envs < 1 or run.env_workers < 1:
         raise InputError("--envs and --env-workers must be >= 1")
     kits = _training_kits(info)
@@ -391,7 +397,7 @@ def _cmd_teach(args) -> int:
 
     if args.samples < 1 or args.jobs < 1:
         raise InputError("--samples and --jobs must be >= 1")
-    info = {"tier": args.tier, "instances": args.instances or [], "dataset": None if args.instances else args.dataset}
+    info = _kits_info(args)
     kits = _training_kits(info)
     try:
         written = store_samples(kits, args.teacher, args.samples, args.seed, Path(args.out), args.improving_only,

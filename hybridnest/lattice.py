@@ -25,7 +25,7 @@ from typing import Callable, Sequence
 
 import numpy as np
 import shapely
-from manifold3d import CrossSection
+from manifold3d import CrossSection, OpType
 
 from .constants import COLLISION_MARGIN
 from .geometry import Ring, angle_gaps, region, region_rings, signed_area
@@ -92,41 +92,30 @@ def _shapely(section: CrossSection, scale: float) -> shapely.Geometry:
     return shapely.MultiPolygon(parts) if len(parts) != 1 else parts[0]
 
 
-def _rings(geometry: shapely.Geometry) -> list[Ring]:
-    """A shapely region's rings, outlines CCW and holes CW (as `region` reads them)."""
-    rings, oriented = [], shapely.orient_polygons(geometry)
-    for polygon in getattr(oriented, "geoms", [oriented]):
-        if not polygon.is_empty:
-            rings += [np.asarray(ring.coords)[:-1] for ring in (polygon.exterior, *polygon.interiors)]
-    return rings
+def _union(shifted: Sequence[tuple[CrossSection, Sequence[float]]], scale: float) -> CrossSection:
+    """The union of the engine's regions (at `scale`), each translated by its (dx, dy) (unscaled):
+    in Clipper2's integers, not GEOS's floats, whose union_all has dropped part of one of four
+    overlapping NFPs (a lattice step then read as clear where copies overlap)."""
+    return CrossSection.batch_boolean([section.translate([dx * scale, dy * scale]) for section, (dx, dy) in shifted],
+                                      OpType.Add)
 
 
-def _union(geometries: Sequence[shapely.Geometry], scale: float) -> shapely.Geometry:
-    """The union of shapely regions through the engine's positive-winding union: GEOS's
-    union_all has dropped part of one of four overlapping NFPs (a lattice step then read as
-    clear where copies overlap)."""
-    return _shapely(region([r for g in geometries for r in _rings(g)], scale), scale)
-
-
-def _region(rings: list[Ring], scale: float) -> shapely.Geometry:
-    """An NFP's rings (positive winding, as the engine reads them: rings may overlap) as one
-    shapely region, through the engine's own union (geometry.region) at the cache's scale."""
-    return _shapely(region(rings, scale), scale)
-
-
-# region(fixed item, its rotation, moving item, its rotation): their NFP as a shapely region
-Region = Callable[[int, float, int, float], shapely.Geometry]
+# region(fixed item, its rotation, moving item, its rotation): their NFP as the engine's region
+# (geometry.region at the cache's scale: unions and differences stay in the engine; `_shapely`
+# makes what a query reads)
+Region = Callable[[int, float, int, float], CrossSection]
 
 
 def _regions(cache: NFPCache) -> Region:
-    """The cache's NFPs as shapely regions (`_region`), each built once."""
-    built: dict[tuple[int, float, int, float], shapely.Geometry] = {}
+    """The cache's NFPs as the engine's regions (positive winding, as the engine reads their
+    rings, which may overlap), each built once."""
+    built: dict[tuple[int, float, int, float], CrossSection] = {}
 
-    def region(ki: int, ri: float, kj: int, rj: float) -> shapely.Geometry:
+    def nfp_region(ki: int, ri: float, kj: int, rj: float) -> CrossSection:
         if (ki, ri, kj, rj) not in built:
-            built[ki, ri, kj, rj] = _region(cache.oriented(ki, ri, kj, rj).rings, cache.scale)
+            built[ki, ri, kj, rj] = region(cache.oriented(ki, ri, kj, rj).rings, cache.scale)
         return built[ki, ri, kj, rj]
-    return region
+    return nfp_region
 
 
 def _first_free(region: shapely.Geometry, origin: tuple[float, float], direction: tuple[float, float],
@@ -140,19 +129,20 @@ def _first_free(region: shapely.Geometry, origin: tuple[float, float], direction
     return min(starts, default=math.inf)
 
 
-def _lattice(inst: Instance, region: Callable[[float, float], shapely.Geometry], scale: float, k: int,
+def _lattice(inst: Instance, nfp: Callable[[float, float], CrossSection], scale: float, k: int,
              rotations: tuple[float, ...], offsets: np.ndarray) -> Cell | None:
     """The cell's densest lattice with a along x (None where the rays find no free point);
-    `region(ri, rj)`: the item's NFP at rotation ri for its copy at rj, as a shapely region."""
-    overlap = _union([shapely.affinity.translate(region(ri, rj), *(oi - oj))
-                      for ri, oi in zip(rotations, offsets) for rj, oj in zip(rotations, offsets)], scale)
+    `nfp(ri, rj)`: the item's NFP at rotation ri for its copy at rj, as the engine's region."""
+    cell_overlap = _union([(nfp(ri, rj), oi - oj) for ri, oi in zip(rotations, offsets)
+                           for rj, oj in zip(rotations, offsets)], scale)
+    overlap = _shapely(cell_overlap, scale)
     x0, y0, x1, y1 = overlap.bounds
     slack = LATTICE_SLACK * inst.length_scale
     pitch = _first_free(overlap, (0.0, 0.0), (1.0, 0.0), 2 * (x1 - x0) + 1) + slack
     if not math.isfinite(pitch):
         return None
     reach = int(math.ceil((x1 - x0) / pitch)) + 1
-    row = _union([shapely.affinity.translate(overlap, m * pitch, 0.0) for m in range(-reach, reach + 1)], scale)
+    row = _shapely(_union([(cell_overlap, (m * pitch, 0.0)) for m in range(-reach, reach + 1)], scale), scale)
     m = np.arange(-2 * reach, 2 * reach + 1)
 
     def clear(dx: float, y: float) -> bool:
@@ -188,13 +178,13 @@ def lattice_cells(inst: Instance, cache: NFPCache, k: int, rotations: Sequence[f
     first. Reads only the item's NFPs with itself."""
     nfp_region = _regions(cache)
 
-    def region(ri: float, rj: float) -> shapely.Geometry:   # every pair pose reads the same four
+    def nfp(ri: float, rj: float) -> CrossSection:   # every pair pose reads the same four
         return nfp_region(k, ri, k, rj)
 
     cells = []
     for r in rotations:
         r = float(r)
-        single = _lattice(inst, region, cache.scale, k, (r,), np.zeros((1, 2)))
+        single = _lattice(inst, nfp, cache.scale, k, (r,), np.zeros((1, 2)))
         if single is not None:
             cells.append(single)
         t = _turned(inst, k, r)
@@ -204,7 +194,7 @@ def lattice_cells(inst: Instance, cache: NFPCache, k: int, rotations: Sequence[f
         poses = np.vstack([ring for ring in cache.oriented(k, r, k, t).rings if signed_area(ring) > 0])
         pair_box = np.prod(np.maximum(a[2:], b[2:] + poses) - np.minimum(a[:2], b[:2] + poses), axis=1)
         for i in np.argsort(pair_box, kind="stable")[:PAIR_OFFSETS]:
-            pair = _lattice(inst, region, cache.scale, k, (r, t), np.vstack([np.zeros(2), poses[i]]))
+            pair = _lattice(inst, nfp, cache.scale, k, (r, t), np.vstack([np.zeros(2), poses[i]]))
             if pair is not None:
                 cells.append(pair)
     return sorted(cells, key=lambda c: -c.density(inst))
@@ -237,17 +227,18 @@ def _pocket(inst: Instance, nfp_region: Region, scale: float, cell: Cell, member
     blocked = []
     for km, rm, om in members:
         nfp = nfp_region(km, rm, k, r)
-        x0, y0, x1, y1 = nfp.bounds
-        blocked += [shapely.affinity.translate(nfp, dx, dy) for dx, dy in near + om
+        x0, y0, x1, y1 = np.asarray(nfp.bounds()) / scale
+        blocked += [(nfp, (dx, dy)) for dx, dy in near + om
                     if x0 + dx < hi[0] and x1 + dx > lo[0] and y0 + dy < hi[1] and y1 + dy > lo[1]]
     box = np.array([lo, (hi[0], lo[1]), hi, (lo[0], hi[1])])
-    free = _shapely(region([box], scale) - region([ring for g in blocked for ring in _rings(g)], scale), scale)
+    free = _shapely(region([box], scale) - _union(blocked, scale), scale)
     if free.is_empty:
         return None
     piece = max(getattr(free, "geoms", [free]), key=lambda g: g.area)
     centre, edge = np.asarray(shapely.maximum_inscribed_circle(piece, depth / 10).coords)
     others = near[np.any(near != 0, axis=1)]
-    if np.hypot(*(edge - centre)) < depth or shapely.contains_xy(nfp_region(k, r, k, r), *others.T).any():
+    own_nfp = _shapely(nfp_region(k, r, k, r), scale)   # the filler's copies in the other cells must clear it
+    if np.hypot(*(edge - centre)) < depth or shapely.contains_xy(own_nfp, *others.T).any():
         return None
     return float(centre[0]), float(centre[1])
 

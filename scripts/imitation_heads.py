@@ -48,7 +48,8 @@ def main() -> None:
     models = [("untrained", ActorCritic())] + [(c, load_policy(c)[0]) for c in opts.checkpoints]
     print("| model | " + " | ".join(f"{h} (nats)" for h in HEADS) + " |")
     print("|---|" + "---:|" * len(HEADS))
-    print("| uniform | " + " | ".join(f"{uniform(samples)[h]:.2f}" for h in HEADS) + " |")
+    reference = uniform(samples)
+    print("| uniform | " + " | ".join(f"{reference[h]:.2f}" for h in HEADS) + " |")
     for name, model in models:
         model.eval()
         with torch.no_grad():
