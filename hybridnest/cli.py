@@ -399,11 +399,8 @@ def _cmd_teach(args) -> int:
         raise InputError("--samples and --jobs must be >= 1")
     info = _kits_info(args)
     kits = _training_kits(info)
-    try:
-        written = store_samples(kits, args.teacher, args.samples, args.seed, Path(args.out), args.improving_only,
-                                args.jobs, about=info, log=lambda line: print(line, file=sys.stderr, flush=True))
-    except ValueError as e:
-        raise InputError(str(e)) from None
+    written = store_samples(kits, args.teacher, args.samples, args.seed, Path(args.out), args.improving_only,
+                            args.jobs, about=info, log=lambda line: print(line, file=sys.stderr, flush=True))
     print(f"{args.out}: {written} shards drawn now; train on them with --imitation {args.samples} "
           f"--imitation-data {args.out}")
     return 0

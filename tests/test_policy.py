@@ -310,3 +310,6 @@ def test_teach_stores_seeded_shards_that_resume_and_train(tmp_path):
             "--out", str(tmp_path / "ck.pt"))
     assert p.returncode == 0 and "imitation epoch 1/1" in p.stderr, p.stderr[-2000:]
     assert torch.load(tmp_path / "ck.pt", weights_only=False)["args"]["imitation_data"] == str(data)
+    p = cli("train", "--instances", str(EXAMPLES / "pcb4.json"), "--imitation", str(3 * SHARD),
+            "--imitation-data", str(data), "--out", str(tmp_path / "more.pt"))   # more than stored
+    assert p.returncode == 2 and len(p.stderr.strip().splitlines()) == 1 and "Traceback" not in p.stderr

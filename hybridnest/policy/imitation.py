@@ -19,6 +19,7 @@ from pathlib import Path
 import torch
 
 from hybridnest.env import PATCH
+from hybridnest.errors import InputError
 
 from .actor_critic import ActorCritic, boundary_batch, observation_batch
 
@@ -41,7 +42,7 @@ def stored_samples(folder: str | Path, count: int) -> list[dict]:
             break
         out += pickle.loads(shard.read_bytes())
     if len(out) < count:
-        raise ValueError(f"{folder}: {len(out)} samples stored, {count} asked (run `hybridnest teach` further)")
+        raise InputError(f"{folder}: {len(out)} samples stored, {count} asked (run `hybridnest teach` further)")
     return out[:count]
 
 

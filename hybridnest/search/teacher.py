@@ -34,6 +34,7 @@ import numpy as np
 
 from hybridnest.construct import construct
 from hybridnest.env import KitSource, LayoutView, rotation_bin
+from hybridnest.errors import InputError
 from hybridnest.forbidden import best_placement
 from hybridnest.layout import Layout, layout_cost
 from hybridnest.nfp_cache import NFPCache
@@ -155,7 +156,7 @@ def store_samples(kits: KitSource, teacher: str, count: int, seed: int, folder: 
                 "kits": about or {}}
     record = folder / "teach.json"
     if record.exists() and json.loads(record.read_text()) != settings:
-        raise ValueError(f"{folder}: its samples were drawn with other settings ({record})")
+        raise InputError(f"{folder}: its samples were drawn with other settings ({record})")
     record.write_text(json.dumps(settings, indent=1) + "\n")
     shards = -(-count // SHARD)
     todo = [s for s in range(shards) if not _shard_path(folder, s).exists()]
