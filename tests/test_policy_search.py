@@ -117,3 +117,47 @@ def test_shipped_checkpoints_load_and_act():
         assert record["tier"] == path.stem and path.stat().st_size < 20e6
         sol = solve(inst, moves=24, workers=1, policy=str(path), config={"policy_episodes": 4, "policy_mix": 1.0})
         assert sol.problems() == [] and sol.stats["policy"] == str(path)
+
+
+def test_the_prior_scores_every_allowed_rotation_and_ranks_the_heuristics_draws(checkpoint):
+    from hybridnest.search.policy_proposals import PriorReading
+    from hybridnest.search.proposals import RotationProposal, pick_copy
+
+    inst = load_instance(EXAMPLES / "pcb4.json")
+    cfg = SearchConfig(prior_rotations=40, prior_copies=40)
+    rotations = RotationProposal(inst, cfg)
+    layout = construct(inst, NFPCache(inst), rotations.draw, np.random.default_rng(0))
+    reading = PolicyProposer(inst, checkpoint, cfg, seed=0, allowed=rotations.allowed).prior(layout, 0.0, 0.6)
+    assert reading.copy_score.shape == (len(inst.copies),)
+    for k, allowed in enumerate(rotations.allowed):
+        scores = np.array([reading.rotation_score[k][float(a)] for a in allowed])
+        assert np.all(scores <= 1e-9)
+        if len(allowed) == 720:   # the round board: every relative bin reaches one allowed angle
+            assert abs(np.logaddexp.reduce(scores)) < 1e-4
+    # the mix's uniform branches take the best-scored of their draws: a board whose prior prefers
+    # one quarter turn takes it in a start (no current rotation) ...
+    board = next(k for k, a in enumerate(rotations.allowed) if len(a) == 4)
+    favourite = float(rotations.allowed[board][1])
+    scores = [{float(a): float(a == favourite) for a in allowed} for allowed in rotations.allowed]
+    rotations.prior = PriorReading(np.arange(len(inst.copies), dtype=float), scores)
+    rotations.used[board] = []
+    rng = np.random.default_rng(1)
+    assert all(rotations.draw(board, None, rng) == favourite for _ in range(20))
+    assert rotations.used[board] == [favourite]
+    # ... while keeping the current rotation stays the heuristic's
+    current = float(rotations.allowed[board][0])
+    assert current in [rotations.draw(board, current, rng) for _ in range(20)]
+    assert all(pick_copy(inst, layout, cfg, rng, prior=rotations.prior) == len(inst.copies) - 1 for _ in range(20))
+
+
+def test_a_solve_ranked_by_the_prior_is_valid_deterministic_and_differs_from_the_heuristic(checkpoint):
+    inst = load_instance(EXAMPLES / "holes.json")
+    cfg = {"policy_mix": 0.0, "prior_rotations": 3, "prior_copies": 2, "prior_every": 10}
+    a = solve(inst, moves=60, workers=1, seed=2, config=cfg, policy=str(checkpoint))
+    b = solve(inst, moves=60, workers=1, seed=2, config=cfg, policy=str(checkpoint))
+    alone = solve(inst, moves=60, workers=1, seed=2, policy="none")
+    assert a.problems() == [] and a.placements == b.placements
+    assert a.placements != alone.placements
+    for bad in ({"prior_rotations": 0}, {"prior_every": 0}):
+        with pytest.raises(ValueError):
+            SearchConfig.from_dict(bad)

@@ -8,9 +8,11 @@ not raise the panel cost, and compressions (hybridnest/search/separator.py: shri
 overlaps) for a share of the time, kept when they succeed: a memetic mix, relocation explores
 structures and compression tightens each episode's. With a policy (`SearchConfig.policy`),
 `policy_episodes` episodes advance in lock-step and a share of their moves comes from the
-policy, batched. Episode results feed the elite buffer; in the last `final_share` of the budget
-every episode starts from its best (which holds the other workers' best too), as sparrow ends
-with a compression phase on its best layout. Stops at the deadline, after a fixed number of
+policy, batched; the policy may also rank the heuristic's own draws of copies and rotations
+(`prior_copies`, `prior_rotations`: policy_proposals.PolicyProposer.prior, read from an
+episode's layout every `prior_every` moves). Episode results feed the elite buffer; in the last
+`final_share` of the budget every episode starts from its best (which holds the other workers'
+best too), as sparrow ends with a compression phase on its best layout. Stops at the deadline, after a fixed number of
 moves (deterministic runs), or when told to.
 """
 
@@ -32,6 +34,7 @@ from hybridnest.verify import layout_problems
 
 from .config import SearchConfig
 from .elite_buffer import EliteBuffer
+from .policy_proposals import PriorReading
 from .proposals import RotationProposal, not_worse, relocate, ruin_and_recreate
 from .separator import compress
 from .strip import StripExplorer, compression_step, explore_strip
@@ -78,6 +81,7 @@ class Episode:
     unshrinkable: float = -1.0   # the cost at which compression found nothing to do
     start: str = "elite"         # where it started: "elite", "lattice" or "construct"
     strip: StripExplorer | None = None   # strip mode's compression trajectory
+    prior: PriorReading | None = None    # the learned prior's latest reading of its layout
 
 
 def run_worker(inst: Instance, seed: int, worker: int, budget_s: float | None, moves: int | None,
@@ -94,6 +98,7 @@ def run_worker(inst: Instance, seed: int, worker: int, budget_s: float | None, m
         from .policy_proposals import PolicyProposer
 
         proposer = PolicyProposer(inst, cfg.policy, cfg, seed * 1000 + worker, hooks.inference, rotations.allowed)
+    reads_prior = proposer is not None and (cfg.prior_rotations > 1 or cfg.prior_copies > 1)
     total = inst.total_area
     res = WorkerResult(0.0, None)  # type: ignore[arg-type]
     if warm is not None:
@@ -209,8 +214,9 @@ def run_worker(inst: Instance, seed: int, worker: int, budget_s: float | None, m
             return spent["moves"] < share * res.moves
         return spent["s"] < share * (time.perf_counter() - t0)
 
-    # the episodes advance in lock-step so the policy serves them with one forward pass
-    episodes: list[Episode | None] = [None] * (cfg.policy_episodes if proposer else 1)
+    # the episodes advance in lock-step so the policy serves their moves with one forward pass
+    policy_moves = proposer is not None and cfg.policy_mix > 0
+    episodes: list[Episode | None] = [None] * (cfg.policy_episodes if policy_moves else 1)
     while not out_of_budget():
         for e, ep in enumerate(episodes):
             if ep is None or ep.stale >= cfg.episode_patience:
@@ -223,7 +229,7 @@ def run_worker(inst: Instance, seed: int, worker: int, budget_s: float | None, m
         if out_of_budget():
             break
         proposals = {}
-        if proposer is not None:
+        if policy_moves:
             chosen = [e for e in range(len(episodes)) if rng.random() < cfg.policy_mix]
             if chosen:
                 eps = [episodes[e] for e in chosen]
@@ -236,6 +242,11 @@ def run_worker(inst: Instance, seed: int, worker: int, budget_s: float | None, m
             if moves is None:  # time-based runs only: a fixed move count must not depend on timing
                 rotations.explore = cache.compute_s <= cfg.nfp_time_share * (time.perf_counter() - t0)
             made = 1
+            if reads_prior:
+                if ep.moves % cfg.prior_every == 0:
+                    ep.prior = proposer.prior(ep.layout, min(ep.moves / cfg.episode_patience, 1.0),
+                                              total / ep.best_cost)
+                rotations.prior = ep.prior
             if e in proposals:
                 name, step = "policy", policy_step(ep, proposals[e])
             elif wants_compression(ep):
@@ -257,7 +268,7 @@ def run_worker(inst: Instance, seed: int, worker: int, budget_s: float | None, m
                     ep.unshrinkable = ep.cost
             else:
                 move = ruin_and_recreate if rng.random() < cfg.ruin_rate else relocate
-                name, step = move.__name__, move(inst, cache, rotations, ep.layout, ep.cost, cfg, rng)
+                name, step = move.__name__, move(inst, cache, rotations, ep.layout, ep.cost, cfg, rng, ep.prior)
             res.moves += max(made, 1)   # a compression counts every copy move it made
             ep.moves += 1
             if name == "compress" or not strip_mode:   # in strip mode patience counts exploration attempts

@@ -1,4 +1,5 @@
-"""Moves proposed by the learned policy (seed §CORL "Inference Strategy", DESIGN §6).
+"""Moves proposed by the learned policy (seed §CORL "Inference Strategy", DESIGN §6), and the
+policy as a prior ranking the heuristic's own draws.
 
 Many episodes of a worker advance in lock-step, so one forward pass of the PoT serves all of
 them: stage 1 (copy, relative rotation bin) comes from the policy for every episode that takes a
@@ -6,16 +7,23 @@ policy move; the placement then comes either from the policy's stage 2 over the 
 (`policy_stage2 = "policy"`) or from the exact least-cost point of ∂F (`"exact"`: the policy
 chooses what to move and how to turn it, the geometry where). Sampling uses the policy's
 logits divided by `policy_temperature`.
+
+As a prior (issue 20, "rank, not sample"), one stage-1 pass on an episode's layout (`PolicyProposer.
+prior`, every `prior_every` moves) scores every copy (item head) and every rotation the search
+allows an item (rotation head); a heuristic move then draws `prior_copies` copies and
+`prior_rotations` rotations its own way and takes the best-scored. The search keeps its diversity
+and its cost: between two passes a score is a lookup.
 """
 
 from __future__ import annotations
 
 import time
+from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
 
-from hybridnest.env import LayoutView
+from hybridnest.env import LayoutView, rotation_bin
 from hybridnest.forbidden import Placement, best_placement
 from hybridnest.instance import Instance
 from hybridnest.layout import Layout, layout_cost
@@ -39,6 +47,20 @@ def shipped_checkpoint(inst: Instance, only_if_better: bool = True) -> Path | No
     if not path.exists() or not record.exists():
         return None
     return path if not only_if_better or json.loads(record.read_text()).get("auto", False) else None
+
+
+@dataclass
+class PriorReading:
+    """The prior's scores for one layout: plain data a move reads."""
+    copy_score: np.ndarray                  # (copies,) item-head logits
+    rotation_score: list[dict[float, float]]  # per item: allowed angle -> log-probability
+
+    def best_copy(self, candidates: list[int]) -> int:
+        return max(candidates, key=lambda c: self.copy_score[c])
+
+    def best_rotation(self, k: int, candidates: list[float]) -> float:
+        score = self.rotation_score[k]
+        return max(candidates, key=lambda a: score.get(a, -np.inf))
 
 
 class PolicyProposer:
@@ -82,6 +104,20 @@ class PolicyProposer:
                 out = h, ob["mask"], self.model.stage1(h, ob["mask"])
         self.model_s += time.perf_counter() - t0
         return out
+
+    def prior(self, layout: Layout, progress: float, best: float) -> PriorReading:
+        """One stage-1 pass on `layout`: each copy's item logit, and per item the log-probability
+        of each allowed absolute angle (the relative bins from each copy's rotation, pooled over
+        the item's copies as an equal mixture)."""
+        _, _, s1 = self.stage1_logits([layout], [progress], [best])
+        logp = self.torch.log_softmax(s1.rotation_logits[0].float(), dim=-1).numpy()
+        scores = []
+        for k, allowed in enumerate(self.view.allowed):
+            copies = np.flatnonzero(np.asarray(self.inst.copies) == k)
+            per_copy = np.stack([logp[c, rotation_bin(float(layout.rotation[c]), allowed)] for c in copies])
+            pooled = np.logaddexp.reduce(per_copy, axis=0) - np.log(len(copies))
+            scores.append(dict(zip(np.asarray(allowed, float).tolist(), pooled.tolist())))
+        return PriorReading(s1.item_logits[0].float().numpy().astype(np.float64), scores)
 
     def propose(self, cache: NFPCache, layouts: list[Layout], progress: list[float], best: list[float],
                 rng: np.random.Generator) -> list[tuple[int, float, Placement | None]]:

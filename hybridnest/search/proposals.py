@@ -26,11 +26,13 @@ class RotationProposal:
     """Draws rotations for an item, preferring angles whose NFPs are already cached: a cold angle
     costs one NFP per other item, a warm one nothing. While `explore` is off (the driver turns it
     off when NFPs have taken more than their share of the time), only angles already used are
-    drawn."""
+    drawn. With a learned prior's reading (`prior`, search/policy_proposals.py), the uniform
+    branches take the best-scored of `prior_rotations` draws."""
 
     def __init__(self, inst: Instance, cfg: SearchConfig):
         self.inst, self.cfg = inst, cfg
         self.explore = True
+        self.prior = None   # a PriorReading, set by the driver for the episode it moves
         self.allowed = [inst.allowed_rotations(k) for k in range(len(inst.items))]
         self.used: list[list[float]] = [[] for _ in inst.items]
         self.aligned = [self._aligned(k) for k in range(len(inst.items))]
@@ -57,21 +59,27 @@ class RotationProposal:
             return current
         u -= cfg.keep_rotation
         if not self.explore and self.used[k]:
-            return self.used[k][int(rng.integers(len(self.used[k])))]
+            return self._uniform(k, self.used[k], rng)
         if current is not None and u < cfg.nudge_rotation and len(allowed) > 1:
             i = int(np.argmin(angle_gaps(allowed, current)))
             step = int(rng.integers(1, cfg.nudge_bins + 1)) * (1 if rng.random() < 0.5 else -1)
             return self._remember(k, float(allowed[(i + step) % len(allowed)]))
         u -= cfg.nudge_rotation
         if u < cfg.aligned_rotation:
-            return self._remember(k, self.aligned[k][int(rng.integers(len(self.aligned[k])))])
+            return self._remember(k, self._uniform(k, self.aligned[k], rng))
         u -= cfg.aligned_rotation
         if self.used[k] and u < cfg.cached_rotation:
-            return self.used[k][int(rng.integers(len(self.used[k])))]
-        return self.fresh(k, rng)
+            return self._uniform(k, self.used[k], rng)
+        return self._remember(k, self._uniform(k, allowed, rng))
 
-    def fresh(self, k: int, rng: np.random.Generator) -> float:
-        return self._remember(k, float(self.allowed[k][int(rng.integers(len(self.allowed[k])))]))
+    def _uniform(self, k: int, options, rng: np.random.Generator) -> float:
+        """A uniform draw from `options` (the mix's uniform branches); with a prior, the
+        best-scored of `prior_rotations` such draws: where the heuristic has no preference,
+        argmax of the prior is argmax of its lift over the heuristic (keep and nudge, where the
+        prior's peak at the current rotation would only repeat the mix, stay as they are)."""
+        n = 1 if self.prior is None else self.cfg.prior_rotations
+        picks = [float(options[int(rng.integers(len(options)))]) for _ in range(n)]
+        return picks[0] if n == 1 else self.prior.best_rotation(k, picks)
 
     def _remember(self, k: int, a: float) -> float:
         if a not in self.used[k]:
@@ -91,14 +99,21 @@ def edge_copies(inst: Instance, boxes: np.ndarray, sides=range(4)) -> np.ndarray
 
 
 def pick_copy(inst: Instance, layout: Layout, cfg: SearchConfig, rng: np.random.Generator,
-              boxes: np.ndarray | None = None) -> int:
+              boxes: np.ndarray | None = None, prior=None) -> int:
     """A random copy, biased to those defining the bounding box: moving them can shrink it.
-    `boxes`: the layout's copy boxes, when the caller has them."""
+    `boxes`: the layout's copy boxes, when the caller has them. With a learned prior's reading
+    (`prior`), the best-scored of `prior_copies` such picks."""
     n = len(inst.copies)
-    if rng.random() < cfg.boundary_pick:
-        edge = edge_copies(inst, copy_boxes(inst, layout) if boxes is None else boxes)
-        return int(edge[rng.integers(len(edge))])
-    return int(rng.integers(n))
+    edge = None
+    picks = []
+    for _ in range(cfg.prior_copies if prior is not None else 1):
+        if rng.random() < cfg.boundary_pick:
+            if edge is None:
+                edge = edge_copies(inst, copy_boxes(inst, layout) if boxes is None else boxes)
+            picks.append(int(edge[rng.integers(len(edge))]))
+        else:
+            picks.append(int(rng.integers(n)))
+    return picks[0] if len(picks) == 1 else prior.best_copy(picks)
 
 
 def move_window(inst: Instance, boxes: np.ndarray, c: int, rot: float, cfg: SearchConfig,
@@ -126,10 +141,11 @@ def not_worse(new_cost: float, cost: float) -> bool:
 
 
 def relocate(inst: Instance, cache: NFPCache, rotations: RotationProposal, layout: Layout,
-             cost: float, cfg: SearchConfig, rng: np.random.Generator) -> tuple[Layout, float] | None:
-    """One move; returns the new layout and its panel cost when it is not worse, else None."""
+             cost: float, cfg: SearchConfig, rng: np.random.Generator, prior=None) -> tuple[Layout, float] | None:
+    """One move; returns the new layout and its panel cost when it is not worse, else None.
+    `prior`: a learned prior's reading ranking the copies it may pick (pick_copy)."""
     boxes = copy_boxes(inst, layout)
-    c = pick_copy(inst, layout, cfg, rng, boxes)
+    c = pick_copy(inst, layout, cfg, rng, boxes, prior)
     rot = rotations.draw(inst.copies[c], float(layout.rotation[c]), rng)
     p = best_placement(inst, cache, layout, c, rot, rng, window=move_window(inst, boxes, c, rot, cfg, rng),
                        boxes=boxes)
@@ -139,7 +155,8 @@ def relocate(inst: Instance, cache: NFPCache, rotations: RotationProposal, layou
 
 
 def ruin_and_recreate(inst: Instance, cache: NFPCache, rotations: RotationProposal, layout: Layout,
-                      cost: float, cfg: SearchConfig, rng: np.random.Generator) -> tuple[Layout, float] | None:
+                      cost: float, cfg: SearchConfig, rng: np.random.Generator,
+                      prior=None) -> tuple[Layout, float] | None:
     """Lift some copies and reinsert them in random order with fresh rotation proposals; the new
     layout and panel cost when not worse, else None. Which copies: with probability
     `side_ruin` all those touching one side of the bounding box (clearing a side is how a box
@@ -154,7 +171,7 @@ def ruin_and_recreate(inst: Instance, cache: NFPCache, rotations: RotationPropos
         lifted = edge_copies(inst, b, [int(rng.integers(4))])
         lifted = lifted if len(lifted) < n else None
     if lifted is None:
-        first = pick_copy(inst, layout, cfg, rng, b)
+        first = pick_copy(inst, layout, cfg, rng, b, prior)
         centre = (b[:, :2] + b[:, 2:]) / 2
         near = np.argsort(np.hypot(*(centre - centre[first]).T))
         lifted = near[:int(rng.integers(2, min(cfg.ruin_max, n - 1) + 1))]
