@@ -11,7 +11,8 @@ from hybridnest import load_instance, solve
 from hybridnest.api import resolve_policy
 from hybridnest.construct import construct
 from hybridnest.nfp_cache import NFPCache
-from hybridnest.policy.actor_critic import ActorCritic, save_policy
+from hybridnest.layout import layout_cost
+from hybridnest.policy.actor_critic import ActorCritic, observation_batch, save_policy
 from hybridnest.search.config import SearchConfig
 from hybridnest.search.policy_proposals import PolicyProposer, shipped_checkpoint
 
@@ -152,12 +153,28 @@ def test_the_prior_scores_every_allowed_rotation_and_ranks_the_heuristics_draws(
 
 def test_a_solve_ranked_by_the_prior_is_valid_deterministic_and_differs_from_the_heuristic(checkpoint):
     inst = load_instance(EXAMPLES / "holes.json")
-    cfg = {"policy_mix": 0.0, "prior_rotations": 3, "prior_copies": 2, "prior_every": 10}
+    cfg = {"policy_mix": 0.0, "prior_rotations": 3, "prior_copies": 2, "prior_elites": 3, "prior_every": 10,
+           "episode_patience": 10}   # short episodes: restarts from the elites the critic picks
     a = solve(inst, moves=60, workers=1, seed=2, config=cfg, policy=str(checkpoint))
     b = solve(inst, moves=60, workers=1, seed=2, config=cfg, policy=str(checkpoint))
     alone = solve(inst, moves=60, workers=1, seed=2, policy="none")
     assert a.problems() == [] and a.placements == b.placements
     assert a.placements != alone.placements
-    for bad in ({"prior_rotations": 0}, {"prior_every": 0}):
+    # the critic's pick among starts is the layout it values most, one by one or batched
+    cache = NFPCache(inst)
+    rng = np.random.default_rng(0)
+    prop = PolicyProposer(inst, checkpoint, SearchConfig(), seed=0)
+    allowed = [inst.allowed_rotations(k) for k in range(len(inst.items))]
+    starts = [construct(inst, cache, lambda k, _c, r: float(allowed[k][r.integers(len(allowed[k]))]), rng)
+              for _ in range(4)]
+    assert [prop.best_start([lay]) for lay in starts] == [0] * 4 and prop.critic_fits
+    values = []
+    for lay in starts:
+        ob = observation_batch([prop.view.observe(lay, 0.0, inst.total_area / layout_cost(inst, lay))])
+        with torch.no_grad():
+            h = prop.model.represent_polygons(ob["contours"], ob["mask"], ob["scalars"])
+            values.append(float(prop.model.value(h, ob["mask"], ob["scalars"])))
+    assert prop.best_start(starts) == int(np.argmax(values))
+    for bad in ({"prior_rotations": 0}, {"prior_elites": 0}, {"prior_every": 0}):
         with pytest.raises(ValueError):
             SearchConfig.from_dict(bad)

@@ -10,7 +10,8 @@ structures and compression tightens each episode's. With a policy (`SearchConfig
 `policy_episodes` episodes advance in lock-step and a share of their moves comes from the
 policy, batched; the policy may also rank the heuristic's own draws of copies and rotations
 (`prior_copies`, `prior_rotations`: policy_proposals.PolicyProposer.prior, read from an
-episode's layout every `prior_every` moves). Episode results feed the elite buffer; in the last
+episode's layout every `prior_every` moves) and the elite an episode restarts from
+(`prior_elites`). Episode results feed the elite buffer; in the last
 `final_share` of the budget every episode starts from its best (which holds the other workers'
 best too), as sparrow ends with a compression phase on its best layout. Stops at the deadline, after a fixed number of
 moves (deterministic runs), or when told to.
@@ -177,7 +178,11 @@ def run_worker(inst: Instance, seed: int, worker: int, budget_s: float | None, m
         if len(elite) and in_final_phase():   # sparrow's compression phase: intensify the best
             layout = elite.best()[1].copy()
         elif len(elite) and rng.random() < cfg.elite_rate or (res.episodes == 0 and len(elite)):
-            layout = elite.sample(rng)
+            if proposer is None or cfg.prior_elites == 1 or not proposer.critic_fits:
+                layout = elite.sample(rng)
+            else:   # the critic picks among a few
+                options = [elite.sample(rng) for _ in range(cfg.prior_elites)]
+                layout = options[proposer.best_start(options)]
         elif cfg.lattice_starts and (first_lattice or rng.random() < cfg.lattice_starts or not pays("construct")) \
                 and pays("lattice") and (layout := lattice_start()) is not None:
             start = "lattice"

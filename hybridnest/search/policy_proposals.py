@@ -12,7 +12,9 @@ As a prior (issue 20, "rank, not sample"), one stage-1 pass on an episode's layo
 prior`, every `prior_every` moves) scores every copy (item head) and every rotation the search
 allows an item (rotation head); a heuristic move then draws `prior_copies` copies and
 `prior_rotations` rotations its own way and takes the best-scored. The search keeps its diversity
-and its cost: between two passes a score is a lookup.
+and its cost: between two passes a score is a lookup. An episode restarting from the elite buffer
+draws `prior_elites` elites and starts from the one the critic values most (`PolicyProposer.
+best_start`: the improvement the policy expects from there, one batched pass).
 """
 
 from __future__ import annotations
@@ -79,6 +81,7 @@ class PolicyProposer:
         if len(inst.copies) > self.model.cfg.max_polygons:
             raise ValueError(f"the policy takes at most {self.model.cfg.max_polygons} copies")
         self.inst, self.cfg = inst, cfg
+        self.critic_fits = len(inst.copies) <= self.model.cfg.critic_polygons   # best_start can value it
         self.view = LayoutView(inst, allowed)
         self.gen = torch.Generator().manual_seed(int(np.random.default_rng([seed, 17]).integers(2**62)))
         self.server = server  # an inference_server.Endpoint: stage 1 runs there, batched with other workers
@@ -118,6 +121,21 @@ class PolicyProposer:
             pooled = np.logaddexp.reduce(per_copy, axis=0) - np.log(len(copies))
             scores.append(dict(zip(np.asarray(allowed, float).tolist(), pooled.tolist())))
         return PriorReading(s1.item_logits[0].float().numpy().astype(np.float64), scores)
+
+    def best_start(self, layouts: list[Layout]) -> int:
+        """Which of `layouts` the critic values most as an episode's start (step 0, its own
+        occupancy as the best so far). The critic runs in this process, served or not: one
+        small pass per episode start."""
+        from hybridnest.policy.actor_critic import observation_batch
+
+        best = [self.inst.total_area / layout_cost(self.inst, lay) for lay in layouts]
+        ob = observation_batch([self.view.observe(lay, 0.0, b) for lay, b in zip(layouts, best)])
+        t0 = time.perf_counter()
+        with self.torch.no_grad():
+            h = self.model.represent_polygons(ob["contours"], ob["mask"], ob["scalars"])
+            value = self.model.value(h, ob["mask"], ob["scalars"])
+        self.model_s += time.perf_counter() - t0
+        return int(self.torch.argmax(value))
 
     def propose(self, cache: NFPCache, layouts: list[Layout], progress: list[float], best: list[float],
                 rng: np.random.Generator) -> list[tuple[int, float, Placement | None]]:
