@@ -83,6 +83,9 @@ class PolicyProposer:
         self.inst, self.cfg = inst, cfg
         self.critic_fits = len(inst.copies) <= self.model.cfg.critic_polygons   # best_start can value it
         self.view = LayoutView(inst, allowed)
+        # what `prior` pools and keys its scores by: each item's copies and allowed angles
+        self.item_copies = [np.flatnonzero(np.asarray(inst.copies) == k) for k in range(len(inst.items))]
+        self.allowed_angles = [np.asarray(a, float).tolist() for a in self.view.allowed]
         self.gen = torch.Generator().manual_seed(int(np.random.default_rng([seed, 17]).integers(2**62)))
         self.server = server  # an inference_server.Endpoint: stage 1 runs there, batched with other workers
         self.model_s = 0.0   # time in forward passes, or waiting for them (the rest is geometry)
@@ -115,11 +118,10 @@ class PolicyProposer:
         _, _, s1 = self.stage1_logits([layout], [progress], [best])
         logp = self.torch.log_softmax(s1.rotation_logits[0].float(), dim=-1).numpy()
         scores = []
-        for k, allowed in enumerate(self.view.allowed):
-            copies = np.flatnonzero(np.asarray(self.inst.copies) == k)
+        for allowed, angles, copies in zip(self.view.allowed, self.allowed_angles, self.item_copies):
             per_copy = np.stack([logp[c, rotation_bin(float(layout.rotation[c]), allowed)] for c in copies])
             pooled = np.logaddexp.reduce(per_copy, axis=0) - np.log(len(copies))
-            scores.append(dict(zip(np.asarray(allowed, float).tolist(), pooled.tolist())))
+            scores.append(dict(zip(angles, pooled.tolist())))
         return PriorReading(s1.item_logits[0].float().numpy().astype(np.float64), scores)
 
     def best_start(self, layouts: list[Layout]) -> int:

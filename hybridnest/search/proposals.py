@@ -32,7 +32,7 @@ class RotationProposal:
     def __init__(self, inst: Instance, cfg: SearchConfig):
         self.inst, self.cfg = inst, cfg
         self.explore = True
-        self.prior = None   # a PriorReading, set by the driver for the episode it moves
+        self.prior = None   # a PriorReading, set by the driver for the episode it moves (a start: the last one's)
         self.allowed = [inst.allowed_rotations(k) for k in range(len(inst.items))]
         self.used: list[list[float]] = [[] for _ in inst.items]
         self.aligned = [self._aligned(k) for k in range(len(inst.items))]
