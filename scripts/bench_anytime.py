@@ -6,8 +6,9 @@ start, occupancy]: hybridnest's anytime record, Sparrow-grid's at each finished 
 the occupancy at a checkpoint is the last best found by then (blank before the first). Sparrow-grid
 spreads its height grid over the whole budget, so at a checkpoint short of B it holds the bests
 of the heights it has finished, not what a run given that budget would reach. Rows go to a CSV
-(`--out`) as each run ends and a run found there is not repeated, so an interrupted study goes
-on where it stopped. Defaults: one P8 kit, one Q kit and a panel order of 96 copies.
+(`--out`) as each run ends and its solution to the folder named after the CSV
+(`anytime/<kit>.<solver>.json`); a run found in the CSV is not repeated, so an interrupted study
+goes on where it stopped. Defaults: one P8 kit, one Q kit and a panel order of 96 copies.
 
     python scripts/bench_anytime.py [--budget 3600] [--workers 2] [--kits K1.json,K2.json,...]
         [--checkpoints 10,60,300,1200,3600] [--solvers hybridnest,sparrow-grid]
@@ -21,7 +22,6 @@ import csv
 import json
 import subprocess
 import sys
-import tempfile
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parent.parent
@@ -54,8 +54,9 @@ def main() -> None:
     out = Path(opts.out)
     fields = ["kit", "solver", "budget_s", "final"] + [f"at_{t:g}s" for t in checkpoints]
     done = {(r["kit"], r["solver"], float(r["budget_s"])): r for r in csv.DictReader(out.open())} if out.exists() else {}
+    solutions = out.with_suffix("")   # each run's solution, to look at and verify
+    solutions.mkdir(parents=True, exist_ok=True)
     if not out.exists():
-        out.parent.mkdir(parents=True, exist_ok=True)
         with out.open("w", newline="") as f:
             csv.DictWriter(f, fieldnames=fields).writeheader()
     print("| kit | solver | " + " | ".join(f"{t:g} s" for t in checkpoints) + " |")
@@ -66,13 +67,12 @@ def main() -> None:
             command = SOLVERS[solver]
             row = done.get((name, solver, opts.budget))
             if row is None:
-                with tempfile.TemporaryDirectory() as d:
-                    sol_path = str(Path(d) / "solution.json")
-                    p = subprocess.run(command(str(ROOT / kit), opts.budget, opts.workers, sol_path),
-                                       capture_output=True, text=True)
-                    if p.returncode != 0:
-                        raise SystemExit(f"{name} {solver}: {p.stderr.strip()[-400:]}")
-                    sol = json.loads(Path(sol_path).read_text())
+                sol_path = solutions / f"{name}.{solver}.json"
+                p = subprocess.run(command(str(ROOT / kit), opts.budget, opts.workers, str(sol_path)),
+                                   capture_output=True, text=True)
+                if p.returncode != 0:
+                    raise SystemExit(f"{name} {solver}: {p.stderr.strip()[-400:]}")
+                sol = json.loads(sol_path.read_text())
                 history = sol["stats"]["history"]
                 # at the budget itself the run's answer: its last best may carry a time a little
                 # past it (a worker finishing its move)

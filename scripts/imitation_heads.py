@@ -5,7 +5,10 @@
 
 For each checkpoint (and an untrained model as the reference): the mean cross-entropy in nats of
 the copy, the rotation bin and the ∂F point the stored samples ask for, and the uniform one
-over the same choices (ln of the copies, the legal rotation bins, the valid ∂F points).
+over the same choices (ln of the copies, the legal rotation bins, the valid ∂F points). On a
+`ranking` teacher's samples (`--teacher ranking`): the listwise loss and how often the candidate a
+checkpoint scores best is one of the state's best and one the search would take, against a
+random candidate's rates (what `prior_moves` would gain over the heuristic's own draw).
 """
 
 from __future__ import annotations
@@ -15,6 +18,7 @@ import math
 import sys
 from pathlib import Path
 
+import numpy as np
 import torch
 
 ROOT = Path(__file__).resolve().parent.parent
@@ -22,7 +26,7 @@ sys.path.insert(0, str(ROOT))
 
 from hybridnest.env import PATCH  # noqa: E402
 from hybridnest.policy.actor_critic import ActorCritic, load_policy  # noqa: E402
-from hybridnest.policy.imitation import imitation_batch, stored_samples  # noqa: E402
+from hybridnest.policy.imitation import imitation_batch, imitation_loss, stored_samples  # noqa: E402
 
 HEADS = ("item", "rot", "place")
 
@@ -35,6 +39,28 @@ def uniform(samples: list[dict]) -> dict[str, float]:
             "place": sum(math.log(int(s["bound"].valid.sum()) * PATCH) for s in samples) / len(samples)}
 
 
+def ranking_rows(samples: list[dict], models: list) -> None:
+    """A `ranking` teacher's samples: the listwise loss, and how often the top-scored of a
+    state's candidates is one of its best (most gain) and one the search would take (not worse)."""
+    batch = imitation_batch(samples)
+    gain = torch.tensor(np.stack([s["gain"] for s in samples]))
+    taken = gain >= -1e-12
+    best = batch["target"] > 0
+    print("| model | ranking loss (nats) | top-scored is a best | top-scored is taken |")
+    print("|---|---:|---:|---:|")
+    k = gain.shape[1]
+    print(f"| uniform (a random candidate) | {math.log(k):.3f} | {best.float().mean().item():.1%} | "
+          f"{taken.float().mean().item():.1%} |")
+    rows = torch.arange(len(samples))
+    for name, model in models:
+        model.eval()
+        with torch.no_grad():
+            out = model.candidate_scores(batch)
+        top = out["score"].argmax(1)
+        print(f"| {name} | {imitation_loss(out, batch).item():.3f} | {best[rows, top].float().mean().item():.1%} | "
+              f"{taken[rows, top].float().mean().item():.1%} |")
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("data", help="a folder `hybridnest teach` filled")
@@ -43,9 +69,12 @@ def main() -> None:
     opts = ap.parse_args()
     torch.set_num_threads(2)
     samples = stored_samples(opts.data, opts.count)
-    batch = imitation_batch(samples)
     torch.manual_seed(0)
     models = [("untrained", ActorCritic())] + [(c, load_policy(c)[0]) for c in opts.checkpoints]
+    if "candidates" in samples[0]:
+        ranking_rows(samples, models)
+        return
+    batch = imitation_batch(samples)
     print("| model | " + " | ".join(f"{h} (nats)" for h in HEADS) + " |")
     print("|---|" + "---:|" * len(HEADS))
     reference = uniform(samples)

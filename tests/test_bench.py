@@ -2,6 +2,7 @@
 
 import csv
 import importlib.util
+import json
 import subprocess
 import sys
 from pathlib import Path
@@ -98,5 +99,7 @@ def test_anytime_curves_read_each_run_s_history_and_resume(tmp_path):
     for r in rows:   # the best by the budget's end is the final layout, and bests only grow
         assert float(r["at_3s"]) == pytest.approx(float(r["final"]), abs=1e-6)
         assert r["at_1s"] == "" or float(r["at_1s"]) <= float(r["at_3s"])
+        kept = json.loads((tmp_path / "anytime" / f"pcb4.{r['solver']}.json").read_text())   # the layout is kept
+        assert kept["occupancy"] == pytest.approx(float(r["final"]), abs=1e-6)
     again = subprocess.run(args, capture_output=True, text=True)
     assert again.returncode == 0 and again.stdout == p.stdout and len(list(csv.DictReader(out.open()))) == len(rows)

@@ -9,7 +9,7 @@ import torch
 
 from conftest import EXAMPLES, star
 from hybridnest import load_instance
-from hybridnest.env import NFP_TOKENS, PATCH, KitSource, NestingEnv, VecEnv
+from hybridnest.env import NFP_TOKENS, PATCH, ROTATION_BINS, KitSource, NestingEnv, VecEnv
 from hybridnest.instance import Instance, Item
 from hybridnest.verify import layout_problems
 from hybridnest.policy.actor_critic import ActorCritic, boundary_batch, load_policy, observation_batch, save_policy
@@ -273,6 +273,36 @@ def test_search_teacher_asks_for_the_way_back_to_the_search_best_layout():
     model = ActorCritic()
     losses = imitate(model, imitation_batch(samples), epochs=6, lr=1e-3, minibatch=4, seed=0, log=lambda _: None)
     assert losses[-1] < losses[0]
+
+
+def test_ranking_teacher_labels_the_heuristics_draws_and_a_model_learns_to_pick_the_best():
+    from hybridnest.policy.imitation import imitate, imitation_batch
+    from hybridnest.search.teacher import RANKING_CANDIDATES, ranking_samples
+
+    inst = load_instance(EXAMPLES / "pcb4.json")
+    samples = ranking_samples(KitSource([inst]), 40, seed=0, moves=200)
+    assert len(samples) == 40
+    for s in samples:
+        cand, gain, best = s["candidates"], s["gain"], s["best"]
+        assert cand.shape == (RANKING_CANDIDATES, 2) and np.all((0 <= cand[:, 0]) & (cand[:, 0] < len(inst.copies)))
+        assert np.all((0 <= cand[:, 1]) & (cand[:, 1] < ROTATION_BINS))
+        # informative: some candidate would be taken (not worse), the best are the ones of most gain
+        assert gain.max() >= -1e-12 and best.any() and not best.all()
+        assert gain[best].min() > gain[~best].max()
+    # a fresh model learns to put the most score on the best of a state's candidates
+    batch = imitation_batch(samples)
+    assert torch.allclose(batch["target"].sum(1), torch.ones(40))
+    torch.manual_seed(0)
+    model = ActorCritic()
+
+    def hit_rate() -> float:
+        with torch.no_grad():
+            top = model.candidate_scores(batch)["score"].argmax(1)
+        return float(batch["target"][torch.arange(40), top].gt(0).float().mean())
+
+    before = hit_rate()
+    losses = imitate(model, batch, epochs=12, lr=1e-3, minibatch=8, seed=0, log=lambda _: None)
+    assert losses[-1] < losses[0] and hit_rate() > before
 
 
 def test_teach_stores_seeded_shards_that_resume_and_train(tmp_path):

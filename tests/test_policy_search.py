@@ -122,25 +122,30 @@ def test_shipped_checkpoints_load_and_act():
 
 def test_the_prior_scores_every_allowed_rotation_and_ranks_the_heuristics_draws(checkpoint):
     from hybridnest.search.policy_proposals import PriorReading
-    from hybridnest.search.proposals import RotationProposal, pick_copy
+    from hybridnest.layout import copy_boxes
+    from hybridnest.search.proposals import RotationProposal, draw_move, pick_copy
 
     inst = load_instance(EXAMPLES / "pcb4.json")
     cfg = SearchConfig(prior_rotations=40, prior_copies=40)
     rotations = RotationProposal(inst, cfg)
     layout = construct(inst, NFPCache(inst), rotations.draw, np.random.default_rng(0))
     reading = PolicyProposer(inst, checkpoint, cfg, seed=0, allowed=rotations.allowed).prior(layout, 0.0, 0.6)
-    assert reading.copy_score.shape == (len(inst.copies),)
+    assert reading.copy_score.shape == (len(inst.copies),) and abs(np.logaddexp.reduce(reading.copy_score)) < 1e-6
     for k, allowed in enumerate(rotations.allowed):
         scores = np.array([reading.rotation_score[k][float(a)] for a in allowed])
         assert np.all(scores <= 1e-9)
         if len(allowed) == 720:   # the round board: every relative bin reaches one allowed angle
             assert abs(np.logaddexp.reduce(scores)) < 1e-4
+        copies = [c for c, item in enumerate(inst.copies) if item == k]
+        if len(copies) == 1:   # a copy of its own: the item's pooled scores are the copy's
+            assert reading.move_score[copies[0]] == pytest.approx(reading.rotation_score[k])
     # the mix's uniform branches take the best-scored of their draws: a board whose prior prefers
     # one quarter turn takes it in a start (no current rotation) ...
     board = next(k for k, a in enumerate(rotations.allowed) if len(a) == 4)
     favourite = float(rotations.allowed[board][1])
     scores = [{float(a): float(a == favourite) for a in allowed} for allowed in rotations.allowed]
-    rotations.prior = PriorReading(np.arange(len(inst.copies), dtype=float), scores)
+    rotations.prior = PriorReading(np.arange(len(inst.copies), dtype=float), [scores[k] for k in inst.copies],
+                                   scores)
     rotations.used[board] = []
     rng = np.random.default_rng(1)
     assert all(rotations.draw(board, None, rng) == favourite for _ in range(20))
@@ -149,11 +154,21 @@ def test_the_prior_scores_every_allowed_rotation_and_ranks_the_heuristics_draws(
     current = float(rotations.allowed[board][0])
     assert current in [rotations.draw(board, current, rng) for _ in range(20)]
     assert all(pick_copy(inst, layout, cfg, rng, prior=rotations.prior) == len(inst.copies) - 1 for _ in range(20))
+    # a relocation ranked whole takes the move both heads score best, among the heuristic's draws
+    copy = next(c for c, k in enumerate(inst.copies) if k == board)
+    rotations.prior = None
+    moves = [{a: (1.0 if c == copy and a == favourite else 0.0) for a in scores[k]} for c, k in enumerate(inst.copies)]
+    reading = PriorReading(np.zeros(len(inst.copies)), moves, scores)
+    boxes = copy_boxes(inst, layout)
+    assert reading.best_move([(copy, current), (copy, favourite), (0, favourite)]) == 1
+    for _ in range(5):
+        assert draw_move(inst, rotations, layout, SearchConfig(prior_moves=200), rng, boxes, reading) == (copy, favourite)
 
 
 def test_a_solve_ranked_by_the_prior_is_valid_deterministic_and_differs_from_the_heuristic(checkpoint):
     inst = load_instance(EXAMPLES / "holes.json")
-    cfg = {"policy_mix": 0.0, "prior_rotations": 3, "prior_copies": 2, "prior_elites": 3, "prior_every": 10,
+    cfg = {"policy_mix": 0.0, "prior_rotations": 3, "prior_copies": 2, "prior_moves": 3, "prior_elites": 3,
+           "prior_every": 10,
            "episode_patience": 10}   # short episodes: restarts from the elites the critic picks
     a = solve(inst, moves=60, workers=1, seed=2, config=cfg, policy=str(checkpoint))
     b = solve(inst, moves=60, workers=1, seed=2, config=cfg, policy=str(checkpoint))
@@ -175,6 +190,6 @@ def test_a_solve_ranked_by_the_prior_is_valid_deterministic_and_differs_from_the
             h = prop.model.represent_polygons(ob["contours"], ob["mask"], ob["scalars"])
             values.append(float(prop.model.value(h, ob["mask"], ob["scalars"])))
     assert prop.best_start(starts) == int(np.argmax(values))
-    for bad in ({"prior_rotations": 0}, {"prior_elites": 0}, {"prior_every": 0}):
+    for bad in ({"prior_rotations": 0}, {"prior_moves": 0}, {"prior_elites": 0}, {"prior_every": 0}):
         with pytest.raises(ValueError):
             SearchConfig.from_dict(bad)

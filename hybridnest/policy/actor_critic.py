@@ -117,6 +117,18 @@ class ActorCritic(nn.Module):
                 "logp_place": logp_place, "entropy_item": items.entropy(), "entropy_rot": rots.entropy(),
                 "entropy_place": places.entropy(), "value": self.value(h, batch["mask"], batch["scalars"])}
 
+    def candidate_scores(self, batch: dict) -> dict:
+        """log π_item(c) + log π_rot(k | c) of each of a state's candidate moves
+        (`candidates` (B, K, 2): copy, relative rotation bin), and V (the ranking loss,
+        hybridnest/policy/imitation.py)."""
+        h = self.represent_polygons(batch["contours"], batch["mask"], batch["scalars"])
+        s1 = self.stage1(h, batch["mask"])
+        c, k = batch["candidates"][..., 0], batch["candidates"][..., 1]
+        rows = torch.arange(c.shape[0], device=c.device)[:, None]
+        logp_item = torch.log_softmax(s1.item_logits.float(), dim=-1)[rows, c]
+        logp_rot = torch.log_softmax(s1.rotation_logits.float(), dim=-1)[rows, c, k]
+        return {"score": logp_item + logp_rot, "value": self.value(h, batch["mask"], batch["scalars"])}
+
 
 def save_policy(model: ActorCritic, path: str | Path, extra: dict | None = None) -> None:
     torch.save({"model_config": model.cfg.to_dict(), "model": model.state_dict(), **(extra or {})}, path)

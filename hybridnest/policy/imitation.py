@@ -8,7 +8,9 @@ search's heuristic is hybridnest/search/teacher.py), so the arrows run one way: 
 -> core. Then PPO improves on that prior with the seed's MDP unchanged; optionally the same
 cross-entropy stays in PPO's loss (`Args.imitation_coef`), so the prior is not washed out while
 the sparse max-reward is still being found. Samples drawn ahead of training (`hybridnest teach`,
-hybridnest/search/teacher.py's `store_samples`) are read back by `stored_samples`.
+hybridnest/search/teacher.py's `store_samples`) are read back by `stored_samples`. A teacher of
+candidates (the `ranking` teacher: several relocations per state, each with the gain it would
+make) trains the stage-1 heads to score which of them pays (a listwise loss, `imitation_loss`).
 """
 
 from __future__ import annotations
@@ -16,6 +18,7 @@ from __future__ import annotations
 import pickle
 from pathlib import Path
 
+import numpy as np
 import torch
 
 from hybridnest.env import PATCH
@@ -25,9 +28,18 @@ from .actor_critic import ActorCritic, boundary_batch, observation_batch
 
 
 def imitation_batch(samples: list[dict]) -> dict:
-    """The heuristic's states and choices as one padded batch (the input of `model.evaluate`)."""
+    """A teacher's states and choices as one padded batch: the moves it made (`item`, `rotation`,
+    `place`: the input of `model.evaluate`), or for the `ranking` teacher each state's candidate
+    moves and the share of the target each gets (`candidates`, `target`: of
+    `model.candidate_scores`; the target is spread evenly over the best ones)."""
+    data = observation_batch([s["obs"] for s in samples])
+    if "candidates" in samples[0]:
+        best = np.stack([s["best"] for s in samples])
+        data["candidates"] = torch.from_numpy(np.stack([s["candidates"] for s in samples]).astype(np.int64))
+        data["target"] = torch.from_numpy(best / best.sum(axis=1, keepdims=True)).float()
+        return data
     assert all(s["place"] < len(s["bound"].points) and s["place"] // PATCH < len(s["bound"].valid) for s in samples)
-    data = {**observation_batch([s["obs"] for s in samples]), **boundary_batch([s["bound"] for s in samples])}
+    data.update(boundary_batch([s["bound"] for s in samples]))
     for key in ("item", "rotation", "place"):
         data[key] = torch.tensor([s[key] for s in samples])
     return data
@@ -46,15 +58,24 @@ def stored_samples(folder: str | Path, count: int) -> list[dict]:
     return out[:count]
 
 
-def imitation_loss(out: dict) -> torch.Tensor:
-    """Cross-entropy of the heuristic's three choices, from `model.evaluate`'s output."""
+def imitation_loss(out: dict, batch: dict) -> torch.Tensor:
+    """From the model's output on an `imitation_batch`: the cross-entropy of the teacher's three
+    choices, or for candidate moves the listwise (ListNet top-1) cross-entropy of the target
+    against the softmax of the candidates' scores."""
+    if "score" in out:
+        return -(batch["target"] * torch.log_softmax(out["score"], dim=-1)).sum(-1).mean()
     return -out["logp"].float().mean()
+
+
+def forward(model: ActorCritic, batch: dict) -> dict:
+    """The model's output an `imitation_batch` is scored on."""
+    return model.candidate_scores(batch) if "candidates" in batch else model.evaluate(batch)
 
 
 def imitate(model: ActorCritic, data: dict, epochs: int, lr: float, minibatch: int, seed: int,
             log=print) -> list[float]:
-    """Clone the heuristic on an `imitation_batch`; returns the mean loss of every epoch."""
-    size = len(data["item"])
+    """Learn a teacher's `imitation_batch`; returns the mean loss of every epoch."""
+    size = len(data["mask"])
     opt = torch.optim.Adam(model.parameters(), lr=lr, eps=1e-5)
     gen = torch.Generator().manual_seed(seed)
     losses = []
@@ -64,7 +85,8 @@ def imitate(model: ActorCritic, data: dict, epochs: int, lr: float, minibatch: i
         total = 0.0
         for start in range(0, size, minibatch):
             idx = order[start:start + minibatch]
-            loss = imitation_loss(model.evaluate({k: v[idx] for k, v in data.items()}))
+            batch = {k: v[idx] for k, v in data.items()}
+            loss = imitation_loss(forward(model, batch), batch)
             opt.zero_grad()
             loss.backward()
             torch.nn.utils.clip_grad_norm_(model.parameters(), 0.5)

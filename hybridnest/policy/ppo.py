@@ -39,7 +39,7 @@ from torch import nn
 from hybridnest.env import KitSource, VecEnv
 
 from .actor_critic import ActorCritic, boundary_batch, observation_batch, save_policy
-from .imitation import imitate, imitation_batch, imitation_loss, stored_samples
+from .imitation import forward, imitate, imitation_batch, imitation_loss, stored_samples
 from .pot import ModelConfig
 
 # (kits, count, seed, improving_only=...) -> samples of hybridnest/policy/imitation.py's form
@@ -251,11 +251,12 @@ def ppo_update(model: nn.Module, optimizer: torch.optim.Optimizer, data: dict, a
             loss = pg_loss - entropy_bonus + args.vf_coef * v_loss
             optimizer.zero_grad()
             loss.backward()
-            if imitation is not None:   # the heuristic's cross-entropy, a second backward (DDP-safe)
-                picks = torch.randint(len(imitation["item"]), (len(idx),), generator=gen)
+            if imitation is not None:   # the teacher's loss, a second backward (DDP-safe)
+                picks = torch.randint(len(imitation["mask"]), (len(idx),), generator=gen)
+                im_batch = {k: v[picks].to(device) for k, v in imitation.items()}
                 with torch.autocast(device.type, torch.bfloat16, enabled=bf16):
-                    im = model({k: v[picks].to(device) for k, v in imitation.items()})
-                im_loss = imitation_loss(im)
+                    im = model(im_batch)
+                im_loss = imitation_loss(im, im_batch)
                 # 0 * V keeps the critic in the graph: DDP expects every parameter's gradient
                 (args.imitation_coef * im_loss + 0.0 * im["value"].float().sum()).backward()
                 stats["imitation_loss"] += im_loss.item()
@@ -281,14 +282,15 @@ def ppo_update(model: nn.Module, optimizer: torch.optim.Optimizer, data: dict, a
 
 
 class _Evaluate(nn.Module):
-    """forward(batch) = ActorCritic.evaluate(batch), so DDP can wrap it."""
+    """forward(batch) = ActorCritic.evaluate(batch) (or candidate_scores for a ranking teacher's
+    batch: imitation.forward), so DDP can wrap it."""
 
     def __init__(self, core: ActorCritic):
         super().__init__()
         self.core = core
 
     def forward(self, batch: dict) -> dict:
-        return self.core.evaluate(batch)
+        return forward(self.core, batch)
 
 
 def save_checkpoint(path: Path, core: ActorCritic, optimizer, args: Args, update: int, wall_s: float,
@@ -353,7 +355,10 @@ def train(args: Args, kits: KitSource, out: Path, resume: Path | None = None, lo
         imitation = None   # past the warm start only the auxiliary loss needs the samples
     model: nn.Module = _Evaluate(core)
     if distributed:
-        model = nn.parallel.DistributedDataParallel(model, device_ids=[device.index] if device.type == "cuda" else None)
+        # a ranking teacher's loss leaves stage 2 out of its graph
+        model = nn.parallel.DistributedDataParallel(model, device_ids=[device.index] if device.type == "cuda" else None,
+                                                    find_unused_parameters=imitation is not None and
+                                                    "candidates" in imitation)
     log_path = out.with_suffix(out.suffix + ".csv")
     if rank == 0:
         out.parent.mkdir(parents=True, exist_ok=True)

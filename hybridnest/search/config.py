@@ -49,8 +49,10 @@ class SearchConfig:
     # this many candidates (1: the heuristic alone), the one the prior scores best taken
     prior_rotations: int = 1        # RotationProposal's uniform branches (moves, compression, starts)
     prior_copies: int = 1           # which copy a relocation or a ruin picks
+    prior_moves: int = 1            # a relocation's (copy, rotation) draws, both heads judging together
     prior_elites: int = 1           # which elite an episode restarts from (the critic's value)
-    prior_every: int = 100          # the prior reads the episode's layout at its start and every this many moves
+    prior_every: int = 100          # the prior reads the episode's layout at its start, then once it changed,
+                                    # at most every this many moves
 
     @classmethod
     def from_dict(cls, d: dict) -> "SearchConfig":
@@ -73,8 +75,8 @@ class SearchConfig:
             raise ValueError("aspect_starts and lattice_starts must be in [0, 1] and aspect_max >= 1")
         if not 0 <= cfg.policy_mix <= 1 or cfg.policy_temperature <= 0 or cfg.policy_episodes < 1:
             raise ValueError("policy_mix must be in [0, 1], policy_temperature > 0, policy_episodes >= 1")
-        if min(cfg.prior_rotations, cfg.prior_copies, cfg.prior_elites, cfg.prior_every) < 1:
-            raise ValueError("prior_rotations, prior_copies, prior_elites and prior_every must be >= 1")
+        if min(cfg.prior_rotations, cfg.prior_copies, cfg.prior_moves, cfg.prior_elites, cfg.prior_every) < 1:
+            raise ValueError("prior_rotations, prior_copies, prior_moves, prior_elites and prior_every must be >= 1")
         return cfg
 
     def to_dict(self) -> dict:

@@ -9,9 +9,9 @@ overlaps) for a share of the time, kept when they succeed: a memetic mix, reloca
 structures and compression tightens each episode's. With a policy (`SearchConfig.policy`),
 `policy_episodes` episodes advance in lock-step and a share of their moves comes from the
 policy, batched; the policy may also rank the heuristic's own draws of copies and rotations
-(`prior_copies`, `prior_rotations`: policy_proposals.PolicyProposer.prior, read from an
-episode's layout every `prior_every` moves) and the elite an episode restarts from
-(`prior_elites`). Episode results feed the elite buffer; in the last `final_share` of the
+(`prior_copies`, `prior_rotations`, `prior_moves`: policy_proposals.PolicyProposer.prior,
+read from an episode's layout when it changed, at most every `prior_every` moves) and the
+elite an episode restarts from (`prior_elites`). Episode results feed the elite buffer; in the last `final_share` of the
 budget every episode starts from its best (which holds the other workers' best too), as sparrow
 ends with a compression phase on its best layout. Stops at the deadline, after a fixed number
 of moves (deterministic runs), or when told to.
@@ -82,7 +82,9 @@ class Episode:
     unshrinkable: float = -1.0   # the cost at which compression found nothing to do
     start: str = "elite"         # where it started: "elite", "lattice" or "construct"
     strip: StripExplorer | None = None   # strip mode's compression trajectory
-    prior: PriorReading | None = None    # the learned prior's latest reading of its layout
+    prior: PriorReading | None = None    # the learned prior's latest reading ...
+    prior_of: Layout | None = None       # ... of this layout ...
+    prior_at: int = 0                    # ... at this move
 
 
 def run_worker(inst: Instance, seed: int, worker: int, budget_s: float | None, moves: int | None,
@@ -99,13 +101,12 @@ def run_worker(inst: Instance, seed: int, worker: int, budget_s: float | None, m
         from .policy_proposals import PolicyProposer
 
         proposer = PolicyProposer(inst, cfg.policy, cfg, seed * 1000 + worker, hooks.inference, rotations.allowed)
-    reads_prior = proposer is not None and (cfg.prior_rotations > 1 or cfg.prior_copies > 1)
+    reads_prior = proposer is not None and max(cfg.prior_rotations, cfg.prior_copies, cfg.prior_moves) > 1
     total = inst.total_area
     res = WorkerResult(0.0, None)  # type: ignore[arg-type]
     if warm is not None:
         for c, k in enumerate(inst.copies):
-            if float(warm.rotation[c]) not in rotations.used[k]:
-                rotations.used[k].append(float(warm.rotation[c]))
+            rotations.remember(k, float(warm.rotation[c]))
         elite.add(total / layout_cost(inst, warm), warm)
         res.occupancy, res.layout = total / layout_cost(inst, warm), warm.copy()
     next_tick = t0   # the first tick follows the first move: progress and anytime file at once
@@ -247,10 +248,11 @@ def run_worker(inst: Instance, seed: int, worker: int, budget_s: float | None, m
             if moves is None:  # time-based runs only: a fixed move count must not depend on timing
                 rotations.explore = cache.compute_s <= cfg.nfp_time_share * (time.perf_counter() - t0)
             made = 1
-            if reads_prior:
-                if ep.moves % cfg.prior_every == 0:
+            if reads_prior:   # a reading holds until the layout changes (most moves are not taken)
+                if ep.prior is None or ep.layout is not ep.prior_of and ep.moves >= ep.prior_at + cfg.prior_every:
                     ep.prior = proposer.prior(ep.layout, min(ep.moves / cfg.episode_patience, 1.0),
                                               total / ep.best_cost)
+                    ep.prior_of, ep.prior_at = ep.layout, ep.moves
                 rotations.prior = ep.prior
             if e in proposals:
                 name, step = "policy", policy_step(ep, proposals[e])

@@ -8,13 +8,16 @@ policy move; the placement then comes either from the policy's stage 2 over the 
 chooses what to move and how to turn it, the geometry where). Sampling uses the policy's
 logits divided by `policy_temperature`.
 
-As a prior (issue 20, "rank, not sample"), one stage-1 pass on an episode's layout (`PolicyProposer.
-prior`, every `prior_every` moves) scores every copy (item head) and every rotation the search
-allows an item (rotation head); a heuristic move then draws `prior_copies` copies and
-`prior_rotations` rotations its own way and takes the best-scored. The search keeps its diversity
-and its cost: between two passes a score is a lookup. An episode restarting from the elite buffer
-draws `prior_elites` elites and starts from the one the critic values most (`PolicyProposer.
-best_start`: the improvement the policy expects from there, one batched pass).
+As a prior (issue 20, "rank, not sample"), one stage-1 pass on an episode's layout
+(`PolicyProposer.prior`, when the layout changed, at most every `prior_every` moves) scores every
+copy (item head) and every rotation the search allows an item (rotation head); a heuristic move
+then draws `prior_copies` copies and `prior_rotations` rotations its own way and takes the
+best-scored, or draws `prior_moves` whole relocations (copy and rotation) and takes the one both
+heads score best: what a checkpoint trained on the `ranking` teacher (hybridnest/search/
+teacher.py) learned to choose. The search keeps its diversity and its cost: between two passes
+a score is a lookup. An episode restarting from the elite buffer draws `prior_elites` elites and
+starts from the one the critic values most (`PolicyProposer.best_start`: the improvement the
+policy expects from there, one batched pass).
 """
 
 from __future__ import annotations
@@ -54,8 +57,9 @@ def shipped_checkpoint(inst: Instance, only_if_better: bool = True) -> Path | No
 @dataclass
 class PriorReading:
     """The prior's scores for one layout: plain data a move reads."""
-    copy_score: np.ndarray                  # (copies,) item-head logits
-    rotation_score: list[dict[float, float]]  # per item: allowed angle -> log-probability
+    copy_score: np.ndarray                   # (copies,) item-head log-probabilities
+    move_score: list[dict[float, float]]     # per copy: allowed angle -> rotation-head log-probability
+    rotation_score: list[dict[float, float]]  # per item: the same pooled over its copies
 
     def best_copy(self, candidates: list[int]) -> int:
         return max(candidates, key=lambda c: self.copy_score[c])
@@ -63,6 +67,11 @@ class PriorReading:
     def best_rotation(self, k: int, candidates: list[float]) -> float:
         score = self.rotation_score[k]
         return max(candidates, key=lambda a: score.get(a, -np.inf))
+
+    def best_move(self, candidates: list[tuple[int, float]]) -> int:
+        """The index of the best-scored (copy, angle): log π_item(c) + log π_rot(angle | c)."""
+        scores = [self.copy_score[c] + self.move_score[c].get(a, -np.inf) for c, a in candidates]
+        return int(np.argmax(scores))
 
 
 class PolicyProposer:
@@ -112,17 +121,21 @@ class PolicyProposer:
         return out
 
     def prior(self, layout: Layout, progress: float, best: float) -> PriorReading:
-        """One stage-1 pass on `layout`: each copy's item logit, and per item the log-probability
-        of each allowed absolute angle (the relative bins from each copy's rotation, pooled over
-        the item's copies as an equal mixture)."""
+        """One stage-1 pass on `layout`: each copy's item log-probability and the
+        log-probability of each allowed absolute angle (the relative bins from its rotation),
+        and per item those pooled over its copies as an equal mixture."""
         _, _, s1 = self.stage1_logits([layout], [progress], [best])
+        items = self.torch.log_softmax(s1.item_logits[0].float(), dim=-1).numpy().astype(np.float64)
         logp = self.torch.log_softmax(s1.rotation_logits[0].float(), dim=-1).numpy()
-        scores = []
+        per_copy = [None] * len(self.inst.copies)
+        pooled = []
         for allowed, angles, copies in zip(self.view.allowed, self.allowed_angles, self.item_copies):
-            per_copy = np.stack([logp[c, rotation_bin(float(layout.rotation[c]), allowed)] for c in copies])
-            pooled = np.logaddexp.reduce(per_copy, axis=0) - np.log(len(copies))
-            scores.append(dict(zip(angles, pooled.tolist())))
-        return PriorReading(s1.item_logits[0].float().numpy().astype(np.float64), scores)
+            for c in copies:
+                per_copy[c] = logp[c, rotation_bin(float(layout.rotation[c]), allowed)]
+            mixture = np.logaddexp.reduce(np.stack([per_copy[c] for c in copies]), axis=0) - np.log(len(copies))
+            pooled.append(dict(zip(angles, mixture.tolist())))
+        moves = [dict(zip(self.allowed_angles[k], per_copy[c].tolist())) for c, k in enumerate(self.inst.copies)]
+        return PriorReading(items, moves, pooled)
 
     def best_start(self, layouts: list[Layout]) -> int:
         """Which of `layouts` the critic values most as an episode's start (step 0, its own

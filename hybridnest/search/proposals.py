@@ -53,24 +53,33 @@ class RotationProposal:
         return out
 
     def draw(self, k: int, current: float | None, rng: np.random.Generator) -> float:
+        """A rotation for item k whose copy is at `current` (None: a copy not yet placed)."""
+        a, fresh = self.candidate(k, current, rng)
+        if fresh:
+            self.remember(k, a)
+        return a
+
+    def candidate(self, k: int, current: float | None, rng: np.random.Generator) -> tuple[float, bool]:
+        """The mix's draw and whether it may be new to the item's used angles (`draw` remembers
+        it; a caller choosing among candidates remembers only the one it takes)."""
         allowed, cfg = self.allowed[k], self.cfg
         u = rng.random()
         if current is not None and u < cfg.keep_rotation:
-            return current
+            return current, False
         u -= cfg.keep_rotation
         if not self.explore and self.used[k]:
-            return self._uniform(k, self.used[k], rng)
+            return self._uniform(k, self.used[k], rng), False
         if current is not None and u < cfg.nudge_rotation and len(allowed) > 1:
             i = int(np.argmin(angle_gaps(allowed, current)))
             step = int(rng.integers(1, cfg.nudge_bins + 1)) * (1 if rng.random() < 0.5 else -1)
-            return self._remember(k, float(allowed[(i + step) % len(allowed)]))
+            return float(allowed[(i + step) % len(allowed)]), True
         u -= cfg.nudge_rotation
         if u < cfg.aligned_rotation:
-            return self._remember(k, self._uniform(k, self.aligned[k], rng))
+            return self._uniform(k, self.aligned[k], rng), True
         u -= cfg.aligned_rotation
         if self.used[k] and u < cfg.cached_rotation:
-            return self._uniform(k, self.used[k], rng)
-        return self._remember(k, self._uniform(k, allowed, rng))
+            return self._uniform(k, self.used[k], rng), False
+        return self._uniform(k, allowed, rng), True
 
     def _uniform(self, k: int, options, rng: np.random.Generator) -> float:
         """A uniform draw from `options` (the mix's uniform branches); with a prior, the
@@ -81,10 +90,10 @@ class RotationProposal:
         picks = [float(options[int(rng.integers(len(options)))]) for _ in range(n)]
         return picks[0] if n == 1 else self.prior.best_rotation(k, picks)
 
-    def _remember(self, k: int, a: float) -> float:
+    def remember(self, k: int, a: float) -> None:
+        """Count `a` among item k's used angles (those whose NFPs the search has computed)."""
         if a not in self.used[k]:
             self.used[k].append(a)
-        return a
 
 
 def edge_copies(inst: Instance, boxes: np.ndarray, sides=range(4)) -> np.ndarray:
@@ -140,13 +149,28 @@ def not_worse(new_cost: float, cost: float) -> bool:
     return new_cost <= cost * (1 + 1e-12)
 
 
+def draw_move(inst: Instance, rotations: RotationProposal, layout: Layout, cfg: SearchConfig,
+              rng: np.random.Generator, boxes: np.ndarray, prior=None) -> tuple[int, float]:
+    """A relocation's copy and rotation as the heuristic draws them (pick_copy, then the
+    rotation mix from the copy's own). With a learned prior's reading (`prior`), the
+    best-scored of `prior_moves` such draws, copy and rotation judged together
+    (PriorReading.best_move); only the one taken is remembered as a used angle."""
+    draws = []
+    for _ in range(cfg.prior_moves if prior is not None else 1):
+        c = pick_copy(inst, layout, cfg, rng, boxes, prior)
+        draws.append((c, *rotations.candidate(inst.copies[c], float(layout.rotation[c]), rng)))
+    c, rot, fresh = draws[0] if len(draws) == 1 else draws[prior.best_move([d[:2] for d in draws])]
+    if fresh:
+        rotations.remember(inst.copies[c], rot)
+    return c, rot
+
+
 def relocate(inst: Instance, cache: NFPCache, rotations: RotationProposal, layout: Layout,
              cost: float, cfg: SearchConfig, rng: np.random.Generator, prior=None) -> tuple[Layout, float] | None:
     """One move; returns the new layout and its panel cost when it is not worse, else None.
-    `prior`: a learned prior's reading ranking the copies it may pick (pick_copy)."""
+    `prior`: a learned prior's reading ranking the moves it may draw (draw_move)."""
     boxes = copy_boxes(inst, layout)
-    c = pick_copy(inst, layout, cfg, rng, boxes, prior)
-    rot = rotations.draw(inst.copies[c], float(layout.rotation[c]), rng)
+    c, rot = draw_move(inst, rotations, layout, cfg, rng, boxes, prior)
     p = best_placement(inst, cache, layout, c, rot, rng, window=move_window(inst, boxes, c, rot, cfg, rng),
                        boxes=boxes)
     if p is None or not not_worse(p.cost, cost):

@@ -15,6 +15,14 @@ policy then learns what survives into the search's best layouts, which no single
 knows. (Round 1 displaced copies to uniformly random poses: the way back's rotation was near
 random too, and the rotation head did not learn, 6.0 nats against a uniform 6.58.)
 
+`ranking` (issue 20, "rank the heuristic's draws"): at states of the heuristic's relocation walks
+(from a constructive start and from the full search's best layout), RANKING_CANDIDATES
+relocations drawn as the search draws them, each with the gain its least-cost placement would
+make. A checkpoint trained on them (hybridnest/policy/imitation.py's listwise loss) scores a
+relocation by how likely it is the best of the heuristic's draws, which is how the search uses
+it (SearchConfig.prior_moves): the target is the heuristic's own distribution reweighted by what
+paid, not a move the heuristic would rarely draw.
+
 `store_samples` (`hybridnest teach`) draws a teacher's samples into a folder in seeded shards, so
 a long generation runs in the background, resumes where it stopped and trains any number of
 runs (`hybridnest train --imitation-data`, read by hybridnest/policy/imitation.py's
@@ -36,18 +44,21 @@ from hybridnest.construct import construct
 from hybridnest.env import KitSource, LayoutView, rotation_bin
 from hybridnest.errors import InputError
 from hybridnest.forbidden import best_placement
-from hybridnest.layout import Layout, layout_cost
+from hybridnest.layout import Layout, copy_boxes, layout_cost
 from hybridnest.nfp_cache import NFPCache
 
 from .config import SearchConfig
 from .driver import run_worker
-from .proposals import RotationProposal, pick_copy
+from .proposals import RotationProposal, draw_move, move_window, not_worse, pick_copy
 
 SHARD = 64               # samples a stored shard holds: what a stopped `store_samples` redoes at most
 SEARCH_TEACHER_MOVES = 4000   # moves of the search per kit whose best layout teaches (one worker; a
                               # move count, not seconds, so the samples are the same on any machine)
 DISPLACED = 32           # samples per best layout: one copy displaced each
 DISPLACE_NEAR = 0.25     # share of the ∂F points nearest its best translation a displaced copy goes to
+RANKING_CANDIDATES = 8   # relocations drawn at each state of a ranking walk ...
+RANKING_WALK = 48        # ... of this many heuristic moves, from each of a kit's two starts
+RANKING_TIE = 1e-9       # gains (relative cost) closer than this are equal
 
 
 def _sample(view: LayoutView, cache: NFPCache, layout: Layout, c: int, k: int, target: np.ndarray,
@@ -125,7 +136,48 @@ def search_samples(kits: KitSource, count: int, seed: int, improving_only: bool 
     return out
 
 
-TEACHERS = {"heuristic": heuristic_samples, "search": search_samples}   # Args.imitation_teacher
+def ranking_samples(kits: KitSource, count: int, seed: int, improving_only: bool = False,
+                    moves: int = SEARCH_TEACHER_MOVES) -> list[dict]:
+    """`count` states of relocation walks, each with RANKING_CANDIDATES relocations drawn the
+    heuristic's way (draw_move) and the gain each one's least-cost placement would make (the
+    module's `ranking` teacher). The walks follow the heuristic's own moves from a constructive
+    start and from the full search's best layout after `moves` moves. A state is kept where its
+    candidates differ: some would be taken (not worse) and not all are equally good; with
+    `improving_only`, only where some would improve."""
+    rng = np.random.default_rng([seed, 97])
+    cfg = SearchConfig()
+    out: list[dict] = []
+    while len(out) < count:
+        inst = kits.draw(rng)
+        searched = run_worker(inst, int(rng.integers(2**31)), 0, None, moves, cfg).layout
+        cache, rotations = NFPCache(inst), RotationProposal(inst, cfg)
+        view = LayoutView(inst, rotations.allowed)
+        for layout in (construct(inst, cache, rotations.draw, rng), searched):
+            cost = best_cost = layout_cost(inst, layout)
+            for _ in range(RANKING_WALK):
+                boxes = copy_boxes(inst, layout)
+                draws = [draw_move(inst, rotations, layout, cfg, rng, boxes) for _ in range(RANKING_CANDIDATES)]
+                placed = [best_placement(inst, cache, layout, c, rot, rng, boxes=boxes,
+                                         window=move_window(inst, boxes, c, rot, cfg, rng)) for c, rot in draws]
+                gain = np.array([-np.inf if p is None else (cost - p.cost) / cost for p in placed])
+                taken = np.array([p is not None and not_worse(p.cost, cost) for p in placed])
+                best = gain >= gain.max() - RANKING_TIE
+                if taken.any() and not best.all() and (not improving_only or gain.max() > RANKING_TIE):
+                    out.append({"obs": view.observe(layout, float(rng.random()), inst.total_area / best_cost),
+                                "candidates": np.array([(c, rotation_bin(float(layout.rotation[c]), rot))
+                                                        for c, rot in draws]),
+                                "gain": gain, "best": best})
+                    if len(out) >= count:
+                        return out
+                (c, rot), p = draws[0], placed[0]   # the walk takes the heuristic's own move
+                if taken[0]:
+                    layout, cost = layout.moved(c, rot, p.translation), p.cost
+                    best_cost = min(best_cost, cost)
+    return out
+
+
+TEACHERS = {"heuristic": heuristic_samples, "search": search_samples,   # Args.imitation_teacher
+            "ranking": ranking_samples}
 
 
 def _shard_path(folder: Path, s: int) -> Path:
