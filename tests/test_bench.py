@@ -28,7 +28,7 @@ def test_bench_smoke_and_resume(tmp_path):
     assert p.returncode == 0, p.stderr
     rows = list(csv.DictReader(out.open()))
     assert len(rows) == 2 * len(solvers.split(","))
-    assert all(r["valid"] == "1" and 0.3 < float(r["occupancy"]) < 1 for r in rows)
+    assert all(r["valid"] == "1" and 0.3 < float(r["occupancy"]) < 1 for r in rows), rows   # once flaky in CI
     assert "| examples | pcb4 |" in p.stdout
     if "sparrow-grid" in solvers:
         assert "| examples | hybridnest | 2 |" in p.stdout
