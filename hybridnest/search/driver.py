@@ -11,10 +11,10 @@ structures and compression tightens each episode's. With a policy (`SearchConfig
 policy, batched; the policy may also rank the heuristic's own draws of copies and rotations
 (`prior_copies`, `prior_rotations`, `prior_moves`: policy_proposals.PolicyProposer.prior,
 read from an episode's layout when it changed, at most every `prior_every` moves) and the
-elite an episode restarts from (`prior_elites`). Episode results feed the elite buffer; in the last `final_share` of the
-budget every episode starts from its best (which holds the other workers' best too), as sparrow
-ends with a compression phase on its best layout. Stops at the deadline, after a fixed number
-of moves (deterministic runs), or when told to.
+elite an episode restarts from (`prior_elites`). Episode results feed the elite buffer; in
+the last `final_share` of the budget every episode starts from its best (which holds the other
+workers' best too), as sparrow ends with a compression phase on its best layout. Stops at the
+deadline, after a fixed number of moves (deterministic runs), or when told to.
 """
 
 from __future__ import annotations

@@ -13,7 +13,7 @@ from __future__ import annotations
 import numpy as np
 
 from hybridnest.construct import insert_copies
-from hybridnest.forbidden import best_placement
+from hybridnest.forbidden import Placement, best_placement
 from hybridnest.geometry import angle_gaps, axis_share, min_area_rect_angle
 from hybridnest.instance import Instance
 from hybridnest.layout import Layout, copy_boxes, rotated_box
@@ -165,14 +165,21 @@ def draw_move(inst: Instance, rotations: RotationProposal, layout: Layout, cfg: 
     return c, rot
 
 
+def place_move(inst: Instance, cache: NFPCache, layout: Layout, c: int, rot: float, cfg: SearchConfig,
+               rng: np.random.Generator, boxes: np.ndarray) -> Placement | None:
+    """Where a relocation puts copy c at rotation `rot`: the least-cost point of ∂F within its
+    move window (move_window; the whole boundary on small kits)."""
+    return best_placement(inst, cache, layout, c, rot, rng, window=move_window(inst, boxes, c, rot, cfg, rng),
+                          boxes=boxes)
+
+
 def relocate(inst: Instance, cache: NFPCache, rotations: RotationProposal, layout: Layout,
              cost: float, cfg: SearchConfig, rng: np.random.Generator, prior=None) -> tuple[Layout, float] | None:
     """One move; returns the new layout and its panel cost when it is not worse, else None.
     `prior`: a learned prior's reading ranking the moves it may draw (draw_move)."""
     boxes = copy_boxes(inst, layout)
     c, rot = draw_move(inst, rotations, layout, cfg, rng, boxes, prior)
-    p = best_placement(inst, cache, layout, c, rot, rng, window=move_window(inst, boxes, c, rot, cfg, rng),
-                       boxes=boxes)
+    p = place_move(inst, cache, layout, c, rot, cfg, rng, boxes)
     if p is None or not not_worse(p.cost, cost):
         return None
     return layout.moved(c, rot, p.translation), p.cost

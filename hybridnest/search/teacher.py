@@ -49,7 +49,7 @@ from hybridnest.nfp_cache import NFPCache
 
 from .config import SearchConfig
 from .driver import run_worker
-from .proposals import RotationProposal, draw_move, move_window, not_worse, pick_copy
+from .proposals import RotationProposal, draw_move, not_worse, pick_copy, place_move
 
 SHARD = 64               # samples a stored shard holds: what a stopped `store_samples` redoes at most
 SEARCH_TEACHER_MOVES = 4000   # moves of the search per kit whose best layout teaches (one worker; a
@@ -104,6 +104,16 @@ def heuristic_samples(kits: KitSource, count: int, seed: int, episode_moves: int
     return out
 
 
+def _searched_kits(kits: KitSource, rng: np.random.Generator, moves: int, cfg: SearchConfig, more):
+    """Kits drawn one after another while `more()`, each with the full search's best layout after
+    `moves` moves (one worker) and a fresh NFP cache, rotation proposal and view to sample it with."""
+    while more():
+        inst = kits.draw(rng)
+        best = run_worker(inst, int(rng.integers(2**31)), 0, None, moves, cfg).layout
+        rotations = RotationProposal(inst, cfg)
+        yield inst, best, NFPCache(inst), rotations, LayoutView(inst, rotations.allowed)
+
+
 def search_samples(kits: KitSource, count: int, seed: int, improving_only: bool = False,
                    moves: int = SEARCH_TEACHER_MOVES) -> list[dict]:
     """`count` samples of the way back to the full search's best layouts (the module's `search`
@@ -112,12 +122,8 @@ def search_samples(kits: KitSource, count: int, seed: int, improving_only: bool 
     rng = np.random.default_rng([seed, 98])
     cfg = SearchConfig()
     out: list[dict] = []
-    while len(out) < count:
-        inst = kits.draw(rng)
-        best = run_worker(inst, int(rng.integers(2**31)), 0, None, moves, cfg).layout
+    for inst, best, cache, rotations, view in _searched_kits(kits, rng, moves, cfg, lambda: len(out) < count):
         best_cost = layout_cost(inst, best)
-        cache, rotations = NFPCache(inst), RotationProposal(inst, cfg)
-        view = LayoutView(inst, rotations.allowed)
         for _ in range(DISPLACED):
             c = int(rng.integers(len(inst.copies)))
             away = rotations.draw(inst.copies[c], float(best.rotation[c]), rng)
@@ -147,18 +153,13 @@ def ranking_samples(kits: KitSource, count: int, seed: int, improving_only: bool
     rng = np.random.default_rng([seed, 97])
     cfg = SearchConfig()
     out: list[dict] = []
-    while len(out) < count:
-        inst = kits.draw(rng)
-        searched = run_worker(inst, int(rng.integers(2**31)), 0, None, moves, cfg).layout
-        cache, rotations = NFPCache(inst), RotationProposal(inst, cfg)
-        view = LayoutView(inst, rotations.allowed)
+    for inst, searched, cache, rotations, view in _searched_kits(kits, rng, moves, cfg, lambda: len(out) < count):
         for layout in (construct(inst, cache, rotations.draw, rng), searched):
             cost = best_cost = layout_cost(inst, layout)
             for _ in range(RANKING_WALK):
                 boxes = copy_boxes(inst, layout)
                 draws = [draw_move(inst, rotations, layout, cfg, rng, boxes) for _ in range(RANKING_CANDIDATES)]
-                placed = [best_placement(inst, cache, layout, c, rot, rng, boxes=boxes,
-                                         window=move_window(inst, boxes, c, rot, cfg, rng)) for c, rot in draws]
+                placed = [place_move(inst, cache, layout, c, rot, cfg, rng, boxes) for c, rot in draws]
                 gain = np.array([-np.inf if p is None else (cost - p.cost) / cost for p in placed])
                 taken = np.array([p is not None and not_worse(p.cost, cost) for p in placed])
                 best = gain >= gain.max() - RANKING_TIE
