@@ -6,7 +6,7 @@
 For each checkpoint (and an untrained model as the reference): the mean cross-entropy in nats of
 the copy, the rotation bin and the ∂F point the stored samples ask for, and the uniform one
 over the same choices (ln of the copies, the legal rotation bins, the valid ∂F points). On a
-`ranking` teacher's samples (`--teacher ranking`): the listwise loss and how often the candidate a
+`ranking` or `lookahead` teacher's samples: the listwise loss and how often the candidate a
 checkpoint scores best is one of the state's best, one that improves and one the search would
 take, against a random candidate's rates (what `prior_moves` would gain over the heuristic's own
 draw).
@@ -41,15 +41,16 @@ def uniform(samples: list[dict]) -> dict[str, float]:
 
 
 def ranking_rows(samples: list[dict], models: list) -> None:
-    """A `ranking` teacher's samples: the listwise loss, and how often the top-scored of a
-    state's candidates is one of its best (most gain), one that improves the layout and one the
-    search would take (not worse: a copy put back where it was counts)."""
+    """A `ranking` (or `lookahead`) teacher's samples: the listwise loss, and how often the
+    top-scored of a state's candidates is one of its best (most gain; the lookahead's), one
+    that improves the layout at once and one the search would take (not worse: a copy put back
+    where it was counts)."""
     batch = imitation_batch(samples)
-    gain = torch.tensor(np.stack([s["gain"] for s in samples]))
-    rates = {"a best": batch["target"] > 0, "improving": gain > 1e-9, "taken": gain >= -1e-12}
+    step = torch.tensor(np.stack([s["step"] for s in samples]))   # one-step gains
+    rates = {"a best": batch["target"] > 0, "improving": step > 1e-9, "taken": step >= -1e-12}
     print("| model | ranking loss (nats) | " + " | ".join(f"top-scored is {k}" for k in rates) + " |")
     print("|---|---:|" + "---:|" * len(rates))
-    print(f"| uniform (a random candidate) | {math.log(gain.shape[1]):.3f} | "
+    print(f"| uniform (a random candidate) | {math.log(step.shape[1]):.3f} | "
           + " | ".join(f"{r.float().mean().item():.1%}" for r in rates.values()) + " |")
     rows = torch.arange(len(samples))
     for name, model in models:

@@ -305,6 +305,27 @@ def test_ranking_teacher_labels_the_heuristics_draws_and_a_model_learns_to_pick_
     assert losses[-1] < losses[0] and hit_rate() > before
 
 
+def test_lookahead_teacher_judges_each_draw_by_where_the_next_moves_reach():
+    """A draw's lookahead gain is what the heuristic's next moves reach from where it leads, the
+    same random numbers after every draw: no worse than its one-step gain where it is taken,
+    and one value for all the draws not taken (they all leave the layout as it was)."""
+    from hybridnest.search.teacher import ranking_samples
+
+    inst = load_instance(EXAMPLES / "pcb4.json")
+    samples = ranking_samples(KitSource([inst]), 12, seed=0, moves=200, lookahead=8)
+    assert len(samples) == 12
+    for s in samples:
+        gain, step, best = s["gain"], s["step"], s["best"]
+        taken = step >= -1e-12
+        assert np.all(gain >= -1e-12) and np.all(gain[taken] >= step[taken] - 1e-12)
+        if (~taken).any():
+            assert np.ptp(gain[~taken]) <= 1e-12
+        assert best.any() and not best.all() and gain[best].min() > gain[~best].max()
+    # the one-step teacher's gain is its step
+    plain = ranking_samples(KitSource([inst]), 4, seed=0, moves=200)
+    assert all(np.array_equal(s["gain"], s["step"]) for s in plain)
+
+
 def test_teach_stores_seeded_shards_that_resume_and_train(tmp_path):
     """`hybridnest teach` draws its samples in seeded shards: a lost shard is drawn again to the
     same bytes, a folder of other settings is refused (one line, exit 2), and `train

@@ -23,6 +23,13 @@ relocation by how likely it is the best of the heuristic's draws, which is how t
 it (SearchConfig.prior_moves): the target is the heuristic's own distribution reweighted by what
 paid, not a move the heuristic would rarely draw.
 
+`lookahead` (issue 20, "label a draw by what it leads to"): the `ranking` teacher's states and
+draws, each draw judged by the least cost the heuristic's next RANKING_LOOKAHEAD moves (relocations
+and ruins in the driver's mix) reach from the layout it leads to, every draw of a state followed
+by the same random numbers. A one-step gain rewards the draw that improves now, which the search
+takes anyway; the lookahead rewards the draw that opens the next improvements, and a rejected
+draw scores what the walk would find without it.
+
 `store_samples` (`hybridnest teach`) draws a teacher's samples into a folder in seeded shards, so
 a long generation runs in the background, resumes where it stopped and trains any number of
 runs (`hybridnest train --imitation-data`, read by hybridnest/policy/imitation.py's
@@ -36,6 +43,7 @@ from __future__ import annotations
 import json
 import os
 import pickle
+from functools import partial
 from pathlib import Path
 
 import numpy as np
@@ -44,12 +52,14 @@ from hybridnest.construct import construct
 from hybridnest.env import KitSource, LayoutView, rotation_bin
 from hybridnest.errors import InputError
 from hybridnest.forbidden import best_placement
+from hybridnest.instance import Instance
 from hybridnest.layout import Layout, copy_boxes, layout_cost
 from hybridnest.nfp_cache import NFPCache
 
 from .config import SearchConfig
 from .driver import run_worker
-from .proposals import RotationProposal, draw_move, not_worse, pick_copy, place_move
+from .proposals import (RotationProposal, draw_move, not_worse, pick_copy, place_move, relocate,
+                        ruin_and_recreate)
 
 SHARD = 64               # samples a stored shard holds: what a stopped `store_samples` redoes at most
 SEARCH_TEACHER_MOVES = 4000   # moves of the search per kit whose best layout teaches (one worker; a
@@ -59,6 +69,7 @@ DISPLACE_NEAR = 0.25     # share of the ∂F points nearest its best translation
 RANKING_CANDIDATES = 8   # relocations drawn at each state of a ranking walk ...
 RANKING_WALK = 48        # ... of this many heuristic moves, from each of a kit's two starts
 RANKING_TIE = 1e-9       # gains (relative cost) closer than this are equal
+RANKING_LOOKAHEAD = 32   # the `lookahead` teacher's heuristic moves after each draw
 
 
 def _sample(view: LayoutView, cache: NFPCache, layout: Layout, c: int, k: int, target: np.ndarray,
@@ -142,14 +153,35 @@ def search_samples(kits: KitSource, count: int, seed: int, improving_only: bool 
     return out
 
 
+def _lookahead_cost(inst: Instance, cache: NFPCache, rotations: RotationProposal, layout: Layout, cost: float,
+                    cfg: SearchConfig, seed: int, moves: int) -> float:
+    """The least cost `moves` heuristic moves (relocations and ruins in the driver's mix, drawn
+    from `seed`) reach from `layout`; the rotation proposal's used angles are left as they were,
+    so every candidate of a state is followed under the same conditions."""
+    rng = np.random.default_rng(seed)
+    used = [list(u) for u in rotations.used]
+    least = cost
+    for _ in range(moves):
+        move = ruin_and_recreate if rng.random() < cfg.ruin_rate else relocate
+        step = move(inst, cache, rotations, layout, cost, cfg, rng)
+        if step is not None:
+            layout, cost = step
+            least = min(least, cost)
+    rotations.used = used
+    return least
+
+
 def ranking_samples(kits: KitSource, count: int, seed: int, improving_only: bool = False,
-                    moves: int = SEARCH_TEACHER_MOVES) -> list[dict]:
+                    moves: int = SEARCH_TEACHER_MOVES, lookahead: int = 0) -> list[dict]:
     """`count` states of relocation walks, each with RANKING_CANDIDATES relocations drawn the
     heuristic's way (draw_move) and the gain each one's least-cost placement would make (the
-    module's `ranking` teacher). The walks follow the heuristic's own moves from a constructive
-    start and from the full search's best layout after `moves` moves. A state is kept where its
-    candidates differ: some would be taken (not worse) and not all are equally good; with
-    `improving_only`, only where some would improve."""
+    module's `ranking` teacher; `step`). The walks follow the heuristic's own moves from a
+    constructive start and from the full search's best layout after `moves` moves. With
+    `lookahead` (the `lookahead` teacher), a candidate's `gain` is the relative cost the next
+    `lookahead` heuristic moves reach from where it leads (the current layout where it is not
+    taken), else its one-step gain. A state is kept where its candidates differ (not all are
+    equally good; without lookahead, some would be taken); with `improving_only`, only where
+    some would improve."""
     rng = np.random.default_rng([seed, 97])
     cfg = SearchConfig()
     out: list[dict] = []
@@ -160,14 +192,21 @@ def ranking_samples(kits: KitSource, count: int, seed: int, improving_only: bool
                 boxes = copy_boxes(inst, layout)
                 draws = [draw_move(inst, rotations, layout, cfg, rng, boxes) for _ in range(RANKING_CANDIDATES)]
                 placed = [place_move(inst, cache, layout, c, rot, cfg, rng, boxes) for c, rot in draws]
-                gain = np.array([-np.inf if p is None else (cost - p.cost) / cost for p in placed])
+                step = np.array([-np.inf if p is None else (cost - p.cost) / cost for p in placed])
                 taken = np.array([p is not None and not_worse(p.cost, cost) for p in placed])
+                gain = step
+                if lookahead:
+                    follow = int(rng.integers(2**31))   # common random numbers for every candidate
+                    reached = [_lookahead_cost(inst, cache, rotations, layout.moved(c, rot, p.translation) if t
+                                               else layout, p.cost if t else cost, cfg, follow, lookahead)
+                               for (c, rot), p, t in zip(draws, placed, taken)]
+                    gain = (cost - np.array(reached)) / cost
                 best = gain >= gain.max() - RANKING_TIE
-                if taken.any() and not best.all() and (not improving_only or gain.max() > RANKING_TIE):
+                if (lookahead or taken.any()) and not best.all() and (not improving_only or gain.max() > RANKING_TIE):
                     out.append({"obs": view.observe(layout, float(rng.random()), inst.total_area / best_cost),
                                 "candidates": np.array([(c, rotation_bin(float(layout.rotation[c]), rot))
                                                         for c, rot in draws]),
-                                "gain": gain, "best": best})
+                                "gain": gain, "step": step, "best": best})
                     if len(out) >= count:
                         return out
                 (c, rot), p = draws[0], placed[0]   # the walk takes the heuristic's own move
@@ -178,7 +217,7 @@ def ranking_samples(kits: KitSource, count: int, seed: int, improving_only: bool
 
 
 TEACHERS = {"heuristic": heuristic_samples, "search": search_samples,   # Args.imitation_teacher
-            "ranking": ranking_samples}
+            "ranking": ranking_samples, "lookahead": partial(ranking_samples, lookahead=RANKING_LOOKAHEAD)}
 
 
 def _shard_path(folder: Path, s: int) -> Path:
