@@ -160,9 +160,15 @@ def test_the_prior_scores_every_allowed_rotation_and_ranks_the_heuristics_draws(
     moves = [{a: (1.0 if c == copy and a == favourite else 0.0) for a in scores[k]} for c, k in enumerate(inst.copies)]
     reading = PriorReading(np.zeros(len(inst.copies)), moves, scores)
     boxes = copy_boxes(inst, layout)
-    assert reading.best_move([(copy, current), (copy, favourite), (0, favourite)]) == 1
+    assert reading.best_move([(copy, current), (copy, favourite), (0, favourite)], rng) == 1
     for _ in range(5):
         assert draw_move(inst, rotations, layout, SearchConfig(prior_moves=200), rng, boxes, reading) == (copy, favourite)
+    # with a temperature, the heuristic's draws are resampled by the scores' weights: e (score 1
+    # against 0) at temperature 1, about 1 at a high one
+    for temperature, odds in ((1.0, np.e), (100.0, 1.0)):
+        reading.temperature = temperature
+        picks = np.array([reading.best_move([(copy, current), (copy, favourite)], rng) for _ in range(4000)])
+        assert picks.mean() / (1 - picks.mean()) == pytest.approx(odds, rel=0.15)
 
 
 def test_a_solve_ranked_by_the_prior_is_valid_deterministic_and_differs_from_the_heuristic(checkpoint):
@@ -190,6 +196,7 @@ def test_a_solve_ranked_by_the_prior_is_valid_deterministic_and_differs_from_the
             h = prop.model.represent_polygons(ob["contours"], ob["mask"], ob["scalars"])
             values.append(float(prop.model.value(h, ob["mask"], ob["scalars"])))
     assert prop.best_start(starts) == int(np.argmax(values))
-    for bad in ({"prior_rotations": 0}, {"prior_moves": 0}, {"prior_elites": 0}, {"prior_every": 0}):
+    for bad in ({"prior_rotations": 0}, {"prior_moves": 0}, {"prior_elites": 0}, {"prior_every": 0},
+                {"prior_temperature": -1.0}):
         with pytest.raises(ValueError):
             SearchConfig.from_dict(bad)

@@ -53,6 +53,8 @@ class SearchConfig:
     prior_elites: int = 1           # which elite an episode restarts from (the critic's value)
     prior_every: int = 100          # the prior reads the episode's layout at its start, then once it changed,
                                     # at most every this many moves
+    prior_temperature: float = 0.0  # 0: take the best-scored candidate; > 0: draw one with probability
+                                    # ∝ exp(score / prior_temperature) (policy_proposals.PriorReading)
 
     @classmethod
     def from_dict(cls, d: dict) -> "SearchConfig":
@@ -77,6 +79,8 @@ class SearchConfig:
             raise ValueError("policy_mix must be in [0, 1], policy_temperature > 0, policy_episodes >= 1")
         if min(cfg.prior_rotations, cfg.prior_copies, cfg.prior_moves, cfg.prior_elites, cfg.prior_every) < 1:
             raise ValueError("prior_rotations, prior_copies, prior_moves, prior_elites and prior_every must be >= 1")
+        if cfg.prior_temperature < 0:
+            raise ValueError(f"prior_temperature must be >= 0, got {cfg.prior_temperature!r}")
         return cfg
 
     def to_dict(self) -> dict:

@@ -14,7 +14,8 @@ copy (item head) and every rotation the search allows an item (rotation head); a
 then draws `prior_copies` copies and `prior_rotations` rotations its own way and takes the
 best-scored, or draws `prior_moves` whole relocations (copy and rotation) and takes the one both
 heads score best: what a checkpoint trained on the `ranking` teacher (hybridnest/search/
-teacher.py) learned to choose. The search keeps its diversity and its cost: between two passes
+teacher.py) learned to choose. With `prior_temperature`, it draws one of them by the scores'
+weights instead (PriorReading). The search keeps its diversity and its cost: between two passes
 a score is a lookup. An episode restarting from the elite buffer draws `prior_elites` elites and
 starts from the one the critic values most (`PolicyProposer.best_start`: the improvement the
 policy expects from there, one batched pass).
@@ -56,22 +57,34 @@ def shipped_checkpoint(inst: Instance, only_if_better: bool = True) -> Path | No
 
 @dataclass
 class PriorReading:
-    """The prior's scores for one layout: plain data a move reads."""
+    """The prior's scores for one layout: plain data a move reads. Of a move's candidates (the
+    heuristic's own draws) it takes the best-scored, or with a `temperature` one drawn with
+    probability ∝ exp(score / temperature): the heuristic's draws resampled by the prior's
+    weights (sampling-importance-resampling), which keeps their diversity where the prior is
+    unsure; at temperature 1 a ranking checkpoint's scores give each candidate the probability
+    it learned that it is the best."""
     copy_score: np.ndarray                   # (copies,) item-head log-probabilities
     move_score: list[dict[float, float]]     # per copy: allowed angle -> rotation-head log-probability
     rotation_score: list[dict[float, float]]  # per item: the same pooled over its copies
+    temperature: float = 0.0                 # 0: the best-scored candidate (SearchConfig.prior_temperature)
 
-    def best_copy(self, candidates: list[int]) -> int:
-        return max(candidates, key=lambda c: self.copy_score[c])
+    def _pick(self, scores: list[float], rng: np.random.Generator) -> int:
+        scores = np.asarray(scores, float)
+        if self.temperature <= 0 or not np.isfinite(scores.max()):
+            return int(np.argmax(scores))
+        weights = np.exp((scores - scores.max()) / self.temperature)
+        return int(rng.choice(len(scores), p=weights / weights.sum()))
 
-    def best_rotation(self, k: int, candidates: list[float]) -> float:
+    def best_copy(self, candidates: list[int], rng: np.random.Generator) -> int:
+        return candidates[self._pick([self.copy_score[c] for c in candidates], rng)]
+
+    def best_rotation(self, k: int, candidates: list[float], rng: np.random.Generator) -> float:
         score = self.rotation_score[k]
-        return max(candidates, key=lambda a: score.get(a, -np.inf))
+        return candidates[self._pick([score.get(a, -np.inf) for a in candidates], rng)]
 
-    def best_move(self, candidates: list[tuple[int, float]]) -> int:
-        """The index of the best-scored (copy, angle): log π_item(c) + log π_rot(angle | c)."""
-        scores = [self.copy_score[c] + self.move_score[c].get(a, -np.inf) for c, a in candidates]
-        return int(np.argmax(scores))
+    def best_move(self, candidates: list[tuple[int, float]], rng: np.random.Generator) -> int:
+        """The index of the chosen (copy, angle), scored log π_item(c) + log π_rot(angle | c)."""
+        return self._pick([self.copy_score[c] + self.move_score[c].get(a, -np.inf) for c, a in candidates], rng)
 
 
 class PolicyProposer:
@@ -135,7 +148,7 @@ class PolicyProposer:
             mixture = np.logaddexp.reduce(np.stack([per_copy[c] for c in copies]), axis=0) - np.log(len(copies))
             pooled.append(dict(zip(angles, mixture.tolist())))
         moves = [dict(zip(self.allowed_angles[k], per_copy[c].tolist())) for c, k in enumerate(self.inst.copies)]
-        return PriorReading(items, moves, pooled)
+        return PriorReading(items, moves, pooled, self.cfg.prior_temperature)
 
     def best_start(self, layouts: list[Layout]) -> int:
         """Which of `layouts` the critic values most as an episode's start (step 0, its own

@@ -88,7 +88,7 @@ class RotationProposal:
         prior's peak at the current rotation would only repeat the mix, stay as they are)."""
         n = 1 if self.prior is None else self.cfg.prior_rotations
         picks = [float(options[int(rng.integers(len(options)))]) for _ in range(n)]
-        return picks[0] if n == 1 else self.prior.best_rotation(k, picks)
+        return picks[0] if n == 1 else self.prior.best_rotation(k, picks, rng)
 
     def remember(self, k: int, a: float) -> None:
         """Count `a` among item k's used angles (those whose NFPs the search has computed)."""
@@ -122,7 +122,7 @@ def pick_copy(inst: Instance, layout: Layout, cfg: SearchConfig, rng: np.random.
             picks.append(int(edge[rng.integers(len(edge))]))
         else:
             picks.append(int(rng.integers(n)))
-    return picks[0] if len(picks) == 1 else prior.best_copy(picks)
+    return picks[0] if len(picks) == 1 else prior.best_copy(picks, rng)
 
 
 def move_window(inst: Instance, boxes: np.ndarray, c: int, rot: float, cfg: SearchConfig,
@@ -152,14 +152,14 @@ def not_worse(new_cost: float, cost: float) -> bool:
 def draw_move(inst: Instance, rotations: RotationProposal, layout: Layout, cfg: SearchConfig,
               rng: np.random.Generator, boxes: np.ndarray, prior=None) -> tuple[int, float]:
     """A relocation's copy and rotation as the heuristic draws them (pick_copy, then the
-    rotation mix from the copy's own). With a learned prior's reading (`prior`), the
-    best-scored of `prior_moves` such draws, copy and rotation judged together
+    rotation mix from the copy's own). With a learned prior's reading (`prior`), the one of
+    `prior_moves` such draws it chooses, copy and rotation judged together
     (PriorReading.best_move); only the one taken is remembered as a used angle."""
     draws = []
     for _ in range(cfg.prior_moves if prior is not None else 1):
         c = pick_copy(inst, layout, cfg, rng, boxes, prior)
         draws.append((c, *rotations.candidate(inst.copies[c], float(layout.rotation[c]), rng)))
-    c, rot, fresh = draws[0] if len(draws) == 1 else draws[prior.best_move([d[:2] for d in draws])]
+    c, rot, fresh = draws[0] if len(draws) == 1 else draws[prior.best_move([d[:2] for d in draws], rng)]
     if fresh:
         rotations.remember(inst.copies[c], rot)
     return c, rot
