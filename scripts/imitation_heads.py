@@ -8,8 +8,8 @@ the copy, the rotation bin and the ∂F point the stored samples ask for, and th
 over the same choices (ln of the copies, the legal rotation bins, the valid ∂F points). On a
 `ranking` or `lookahead` teacher's samples: the listwise loss and how often the candidate a
 checkpoint scores best is one of the state's best, one that improves and one the search would
-take, against a random candidate's rates (what `prior_moves` would gain over the heuristic's own
-draw).
+take, and its mean gain, against a random candidate's (what `prior_moves` would gain over the
+heuristic's own draw).
 """
 
 from __future__ import annotations
@@ -41,17 +41,20 @@ def uniform(samples: list[dict]) -> dict[str, float]:
 
 
 def ranking_rows(samples: list[dict], models: list) -> None:
-    """A `ranking` (or `lookahead`) teacher's samples: the listwise loss, and how often the
+    """A `ranking` (or `lookahead`) teacher's samples: the listwise loss, how often the
     top-scored of a state's candidates is one of its best (most gain; the lookahead's), one
     that improves the layout at once and one the search would take (not worse: a copy put back
-    where it was counts)."""
+    where it was counts), and its mean gain (a rejected draw gains nothing) in % of the cost."""
     batch = imitation_batch(samples)
     step = torch.tensor(np.stack([s["step"] for s in samples]))   # one-step gains
+    gain = torch.tensor(np.stack([s["gain"] for s in samples])).clamp(min=0.0)
     rates = {"a best": batch["target"] > 0, "improving": step > 1e-9, "taken": step >= -1e-12}
-    print("| model | ranking loss (nats) | " + " | ".join(f"top-scored is {k}" for k in rates) + " |")
-    print("|---|---:|" + "---:|" * len(rates))
+    print("| model | ranking loss (nats) | " + " | ".join(f"top-scored is {k}" for k in rates)
+          + " | its mean gain |")
+    print("|---|---:|" + "---:|" * (len(rates) + 1))
     print(f"| uniform (a random candidate) | {math.log(step.shape[1]):.3f} | "
-          + " | ".join(f"{r.float().mean().item():.1%}" for r in rates.values()) + " |")
+          + " | ".join(f"{r.float().mean().item():.1%}" for r in rates.values())
+          + f" | {gain.mean().item():.3%} |")
     rows = torch.arange(len(samples))
     for name, model in models:
         model.eval()
@@ -59,7 +62,8 @@ def ranking_rows(samples: list[dict], models: list) -> None:
             out = model.candidate_scores(batch)
         top = out["score"].argmax(1)
         print(f"| {name} | {imitation_loss(out, batch).item():.3f} | "
-              + " | ".join(f"{r[rows, top].float().mean().item():.1%}" for r in rates.values()) + " |")
+              + " | ".join(f"{r[rows, top].float().mean().item():.1%}" for r in rates.values())
+              + f" | {gain[rows, top].mean().item():.3%} |")
 
 
 def main() -> None:
