@@ -498,10 +498,11 @@ def build_parser() -> argparse.ArgumentParser:
                    help="PPO arguments as JSON (policy.ppo.Args fields, e.g. learning_rate); they override the flags")
     t.set_defaults(run=_cmd_train)
     te = sub.add_parser("teach", help="draw a teacher's samples for imitation into a folder (resumable)")
-    te.add_argument("--teacher", choices=["heuristic", "search", "ranking", "lookahead"], default="search",
+    te.add_argument("--teacher", choices=["heuristic", "search", "ranking", "lookahead", "angles"], default="search",
                     help="search: the way back to the full search's best layouts; heuristic: its single moves; "
                          "ranking: which of the heuristic's drawn relocations pays (for prior_moves); "
-                         "lookahead: which of them leads to the most gain over the next heuristic moves")
+                         "lookahead: which of them leads to the most gain over the next heuristic moves; "
+                         "angles: the angles the full search's best layouts give each item (for prior_angles)")
     te.add_argument("--samples", type=int, required=True, help="samples wanted in the folder in all")
     te.add_argument("--out", required=True, help="the folder (a stopped call resumes there)")
     te.add_argument("--tier", choices=sorted(TIERS), default="p4", help="kit size drawn from the dataset")

@@ -37,6 +37,7 @@ CONTOUR_POINTS = 120      # per copy: 12 patch tokens of PATCH points (the model
 PATCH = 10                # the seed's patch size (= stage-2 subregions per NFP patch)
 NFP_TOKENS = 32           # at most this many ∂F patches in stage 2
 ROTATION_BINS = 720       # the seed's relative rotation bins
+KIT_VIEWS = 8             # kit layouts the angle prior reads and its teacher labels (LayoutView.kit_layouts)
 CACHED_KITS = 8           # NFP caches an environment keeps (kits are named by their polygons)
 
 
@@ -114,6 +115,20 @@ class LayoutView:
                              for c, k in enumerate(self.inst.copies)])
         scalars = np.array([progress, best], np.float32)
         return Observation(((contours - centre) / half).astype(np.float32), scalars, occupancy(self.inst, layout))
+
+    def kit_layouts(self, rng: np.random.Generator, count: int, angles: list | None = None) -> list[Layout]:
+        """`count` layouts that show the kit before any search: its copies in shelves of their
+        boxes (lattice.shelf_layout), each item at a random one of `angles[item]` (default: its
+        allowed rotations). The angle prior reads them (search/policy_proposals.py) and the
+        `angles` teacher labels them."""
+        from .lattice import shelf_layout
+
+        out = []
+        for _ in range(count):
+            layout = shelf_layout(self.inst, [float(a[int(rng.integers(len(a)))]) for a in angles or self.allowed])
+            if layout is not None:
+                out.append(layout)
+        return out
 
     def legal_bins(self, layout: Layout, c: int) -> np.ndarray:
         """The relative rotation bins that turn copy c onto one of its allowed rotations."""

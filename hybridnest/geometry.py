@@ -94,6 +94,23 @@ def min_area_rect_angle(points: np.ndarray) -> float:
     return best_angle
 
 
+def hull_edge_angles(points: np.ndarray, count: int) -> list[float]:
+    """The rotations (degrees, CCW, in [0, 360)) that lay one of the `count` longest edges of the
+    points' convex hull along an axis, in quarter turns, longest edge first. A copy on the side
+    of a bounding box packs flush there; in the search's best layouts 40 % of the copies have a
+    long hull edge within 0.3 degrees of an axis (2 % at random rotations), mostly the longest
+    or second longest (benchmarks/README.md, "Hull-edge rotations")."""
+    hull = convex_hull(points)
+    if len(hull) < 3:
+        return [0.0, 90.0, 180.0, 270.0]
+    edges = np.roll(hull, -1, axis=0) - hull
+    out: list[float] = []
+    for i in np.argsort(-np.hypot(edges[:, 0], edges[:, 1]), kind="stable")[:count]:
+        flat = -math.degrees(math.atan2(edges[i, 1], edges[i, 0]))
+        out += [float((flat + 90.0 * q) % 360.0) for q in range(4)]
+    return out
+
+
 def angle_gaps(angles, target: float) -> np.ndarray:
     """The angular distances (degrees, 0 to 180) between each of `angles` and `target`."""
     return np.abs((np.asarray(angles, dtype=np.float64) - target + 180.0) % 360.0 - 180.0)

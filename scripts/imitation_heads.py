@@ -9,7 +9,9 @@ over the same choices (ln of the copies, the legal rotation bins, the valid ∂F
 `ranking` or `lookahead` teacher's samples: the listwise loss and how often the candidate a
 checkpoint scores best is one of the state's best, one that improves and one the search would
 take, and its mean gain, against a random candidate's (what `prior_moves` would gain over the
-heuristic's own draw).
+heuristic's own draw). On an `angles` teacher's samples: how often a draw from the checkpoint's
+angle prior is one of the best layout's angles, against a uniform draw and the heuristic's
+aligned and hull-edge angles.
 """
 
 from __future__ import annotations
@@ -66,6 +68,31 @@ def ranking_rows(samples: list[dict], models: list) -> None:
               + f" | {gain[rows, top].mean().item():.3%} |")
 
 
+def angle_rows(samples: list[dict], models: list) -> None:
+    """An `angles` teacher's samples: the listwise loss and the probability a draw from each
+    angle distribution turns the copy onto one of its best layout's angles (within the
+    teacher's smoothing), against a uniform draw and the heuristic's aligned and hull-edge
+    branches (a uniform draw from their angles)."""
+    batch = imitation_batch(samples)
+    hit = batch["target"] > 0
+    bins = hit.shape[1]
+
+    def share(key: str) -> float:
+        return float(np.mean([s["best"][np.asarray(s[key])].mean() for s in samples]))
+
+    print("| angle distribution | ranking loss (nats) | a draw is a best angle |")
+    print("|---|---:|---:|")
+    print(f"| uniform | {math.log(bins):.3f} | {hit.float().mean().item():.1%} |")
+    print(f"| the item's axes (aligned_rotation) | | {share('aligned'):.1%} |")
+    print(f"| its longest hull edges (edge_rotation) | | {share('edges'):.1%} |")
+    for name, model in models:
+        model.eval()
+        with torch.no_grad():
+            out = model.candidate_scores(batch)
+        mass = (torch.softmax(out["score"], dim=1) * hit).sum(1).mean().item()
+        print(f"| {name} | {imitation_loss(out, batch).item():.3f} | {mass:.1%} |")
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("data", help="a folder `hybridnest teach` filled")
@@ -76,6 +103,9 @@ def main() -> None:
     samples = stored_samples(opts.data, opts.count)
     torch.manual_seed(0)
     models = [("untrained", ActorCritic())] + [(c, load_policy(c)[0]) for c in opts.checkpoints]
+    if "edges" in samples[0]:
+        angle_rows(samples, models)
+        return
     if "candidates" in samples[0]:
         ranking_rows(samples, models)
         return

@@ -326,6 +326,69 @@ def test_lookahead_teacher_judges_each_draw_by_where_the_next_moves_reach():
     assert all(np.array_equal(s["gain"], s["step"]) for s in plain)
 
 
+def test_angles_teacher_labels_the_best_layouts_angles_in_quarter_turns():
+    """An `angles` sample shows the kit before the search and asks, for one copy, for the bins
+    that turn it onto its best layout's angle or a quarter turn from it; a fresh model learns
+    to put its angle prior's mass there."""
+    from hybridnest.env import relative_rotation
+    from hybridnest.policy.imitation import imitate, imitation_batch
+    from hybridnest.search.teacher import ANGLE_SMOOTH, angle_samples
+
+    inst = load_instance(EXAMPLES / "pcb4.json")
+    samples = angle_samples(KitSource([inst]), 24, seed=0, moves=200)
+    assert len(samples) == 24
+    for s in samples:
+        c = int(s["candidates"][0, 0])
+        assert np.array_equal(s["candidates"][:, 1], np.arange(ROTATION_BINS))
+        assert np.all(s["candidates"][:, 0] == c)
+        best = np.flatnonzero(s["best"])
+        # four quarter turns, each a run of 2 * ANGLE_SMOOTH + 1 bins (fewer where turns meet)
+        assert 2 * ANGLE_SMOOTH + 1 <= len(best) <= 4 * (2 * ANGLE_SMOOTH + 1)
+        assert s["obs"].scalars[0] == 0.0   # a kit layout, before the search: progress 0
+        turns = {round(relative_rotation(int(k)) % 90.0, 6) for k in best}
+        assert max(turns) - min(turns) <= 2 * ANGLE_SMOOTH * 360.0 / ROTATION_BINS + 1e-9 or \
+            max(turns) - min(turns) >= 90.0 - 2 * ANGLE_SMOOTH * 360.0 / ROTATION_BINS - 1e-9
+    batch = imitation_batch(samples)
+    torch.manual_seed(0)
+    model = ActorCritic()
+
+    def mass() -> float:
+        with torch.no_grad():
+            score = model.candidate_scores(batch)["score"]
+        return float((torch.softmax(score, 1) * batch["target"].gt(0)).sum(1).mean())
+
+    before = mass()
+    imitate(model, batch, epochs=10, lr=1e-3, minibatch=8, seed=0, log=lambda _: None)
+    assert mass() > before
+
+
+def test_angle_prior_is_a_distribution_over_each_items_allowed_angles(tmp_path):
+    """PolicyProposer.angle_weights gives every item a probability per allowed angle, and a
+    search with prior_angles draws from it and stays valid."""
+    from hybridnest.search.config import SearchConfig
+    from hybridnest.search.driver import run_worker
+    from hybridnest.search.policy_proposals import PolicyProposer
+    from hybridnest.search.proposals import RotationProposal
+
+    inst = load_instance(EXAMPLES / "pcb4.json")
+    torch.manual_seed(0)
+    path = tmp_path / "p.pt"
+    save_policy(ActorCritic(), path)
+    cfg = SearchConfig(policy=str(path), prior_angles=1.0, keep_rotation=0, nudge_rotation=0,
+                       aligned_rotation=0)
+    rotations = RotationProposal(inst, cfg)
+    weights = PolicyProposer(inst, path, cfg, 0, None, rotations.allowed).angle_weights(
+        np.random.default_rng(0), rotations.aligned)
+    assert len(weights) == len(inst.items)
+    for w, allowed in zip(weights, rotations.allowed):
+        assert w.shape == (len(allowed),) and np.all(w >= 0) and np.isclose(w.sum(), 1.0)
+    rotations.angle_weights = weights
+    rng = np.random.default_rng(0)
+    assert all(rotations.draw(k, 0.0, rng) in rotations.allowed[k] for k in range(len(inst.items)) for _ in range(5))
+    res = run_worker(inst, 0, 0, None, 60, cfg)
+    assert not layout_problems(inst, res.layout)
+
+
 def test_teach_stores_seeded_shards_that_resume_and_train(tmp_path):
     """`hybridnest teach` draws its samples in seeded shards: a lost shard is drawn again to the
     same bytes, a folder of other settings is refused (one line, exit 2), and `train

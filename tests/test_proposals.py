@@ -4,7 +4,10 @@ import numpy as np
 import pytest
 
 from hybridnest import load_instance
-from hybridnest.geometry import rotate
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+from hybridnest.geometry import convex_hull, hull_edge_angles, rotate
 from hybridnest.nfp_cache import NFPCache
 from hybridnest.verify import layout_problems
 from hybridnest.search.config import SearchConfig
@@ -23,6 +26,31 @@ def test_aligned_rotations_follow_the_item_axes():
     inst = load_instance({"items": [{"outline": rect.tolist()}, {"outline": [[0, 0], [5, 0], [0, 5]]}]})
     aligned = RotationProposal(inst, SearchConfig()).aligned[0]
     assert sorted(round(a % 90.0, 6) for a in aligned) == [60.0] * 4  # -30 + k*90, on the grid
+
+
+@settings(max_examples=40, deadline=None)
+@given(st.integers(0, 10**6), st.integers(1, 4))
+def test_hull_edge_angles_lay_the_longest_hull_edges_flat(seed, count):
+    points = np.random.default_rng(seed).normal(size=(12, 2)) * [3.0, 1.0]
+    hull = convex_hull(points)
+    lengths = np.sort(np.hypot(*(np.roll(hull, -1, axis=0) - hull).T))[::-1]
+    angles = hull_edge_angles(points, count)
+    assert len(angles) == 4 * min(count, len(hull))
+    for i, a in enumerate(angles):
+        turned = convex_hull(rotate(points, a))
+        edges = np.roll(turned, -1, axis=0) - turned
+        along = np.abs(edges).min(axis=1) <= 1e-9 * np.abs(edges).max()   # edges along an axis
+        # each angle lays a hull edge of the (i // 4)-th longest length along an axis
+        assert np.isclose(np.abs(edges[along]).max(axis=1), lengths[i // 4]).any()
+
+
+def test_edge_rotations_draw_only_hull_edge_angles():
+    inst = load_instance(EXAMPLES / "pcb8.json")
+    rotations = RotationProposal(inst, SearchConfig(keep_rotation=0, nudge_rotation=0, aligned_rotation=0,
+                                                    edge_rotation=1.0))
+    rng = np.random.default_rng(0)
+    for k in range(len(inst.items)):
+        assert all(rotations.draw(k, 0.0, rng) in rotations.edges[k] for _ in range(10))
 
 
 @pytest.mark.parametrize("side_ruin", [0.0, 1.0])   # neighbourhoods / whole sides of the box

@@ -30,9 +30,11 @@ class SearchConfig:
     quarter_turns: float = 0.75     # freely turning items with this share of their outline along their own
                                     # axes (boards) take only quarter turns from them (geometry.axis_share)
     keep_rotation: float = 0.35     # rotation proposals: keep, nudge by a few bins, take one of
-    nudge_rotation: float = 0.2     # the item's own axes (min-area rectangle), reuse an angle
-    aligned_rotation: float = 0.15  # whose NFPs are cached, or draw a fresh one (the rest)
+    nudge_rotation: float = 0.2     # the item's own axes (min-area rectangle), lay one of its
+    aligned_rotation: float = 0.15  # `edge_count` longest hull edges along an axis, reuse an
+    edge_rotation: float = 0.0      # angle whose NFPs are cached, or draw a fresh one (the rest)
     cached_rotation: float = 0.2
+    edge_count: int = 3
     nudge_bins: int = 6
     nfp_time_share: float = 0.5     # new angles only while NFPs took less than this share of time
     share_every_s: float = 2.0      # workers exchange elites this often
@@ -55,6 +57,9 @@ class SearchConfig:
                                     # at most every this many moves
     prior_temperature: float = 0.0  # 0: take the best-scored candidate; > 0: draw one with probability
                                     # ∝ exp(score / prior_temperature) (policy_proposals.PriorReading)
+    prior_angles: float = 0.0       # share of rotation proposals drawn from the policy's angle prior, read
+                                    # once per solve (PolicyProposer.angle_weights; a branch of the mix
+                                    # above, after edge_rotation; the `angles` teacher trains it)
 
     @classmethod
     def from_dict(cls, d: dict) -> "SearchConfig":
@@ -79,6 +84,8 @@ class SearchConfig:
             raise ValueError("policy_mix must be in [0, 1], policy_temperature > 0, policy_episodes >= 1")
         if min(cfg.prior_rotations, cfg.prior_copies, cfg.prior_moves, cfg.prior_elites, cfg.prior_every) < 1:
             raise ValueError("prior_rotations, prior_copies, prior_moves, prior_elites and prior_every must be >= 1")
+        if not 0 <= cfg.prior_angles <= 1 or not 0 <= cfg.edge_rotation <= 1 or cfg.edge_count < 1:
+            raise ValueError("prior_angles and edge_rotation must be in [0, 1], edge_count >= 1")
         if cfg.prior_temperature < 0:
             raise ValueError(f"prior_temperature must be >= 0, got {cfg.prior_temperature!r}")
         return cfg

@@ -11,10 +11,11 @@ structures and compression tightens each episode's. With a policy (`SearchConfig
 policy, batched; the policy may also rank the heuristic's own draws of copies and rotations
 (`prior_copies`, `prior_rotations`, `prior_moves`: policy_proposals.PolicyProposer.prior,
 read from an episode's layout when it changed, at most every `prior_every` moves) and the
-elite an episode restarts from (`prior_elites`). Episode results feed the elite buffer; in
-the last `final_share` of the budget every episode starts from its best (which holds the other
-workers' best too), as sparrow ends with a compression phase on its best layout. Stops at the
-deadline, after a fixed number of moves (deterministic runs), or when told to.
+elite an episode restarts from (`prior_elites`); and, read once per solve, a share of its
+rotation proposals (`prior_angles`: PolicyProposer.angle_weights). Episode results feed the
+elite buffer; in the last `final_share` of the budget every episode starts from its best
+(which holds the other workers' best too), as sparrow ends with a compression phase on its best
+layout. Stops at the deadline, after a fixed number of moves (deterministic runs), or when told to.
 """
 
 from __future__ import annotations
@@ -36,7 +37,7 @@ from hybridnest.verify import layout_problems
 from .config import SearchConfig
 from .elite_buffer import EliteBuffer
 from .policy_proposals import PriorReading
-from .proposals import RotationProposal, not_worse, relocate, ruin_and_recreate
+from .proposals import RotationProposal, heuristic_move, not_worse
 from .separator import compress
 from .strip import StripExplorer, compression_step, explore_strip
 
@@ -101,6 +102,8 @@ def run_worker(inst: Instance, seed: int, worker: int, budget_s: float | None, m
         from .policy_proposals import PolicyProposer
 
         proposer = PolicyProposer(inst, cfg.policy, cfg, seed * 1000 + worker, hooks.inference, rotations.allowed)
+        if cfg.prior_angles > 0:
+            rotations.angle_weights = proposer.angle_weights(rng, rotations.aligned)
     reads_prior = proposer is not None and max(cfg.prior_rotations, cfg.prior_copies, cfg.prior_moves) > 1
     total = inst.total_area
     res = WorkerResult(0.0, None)  # type: ignore[arg-type]
@@ -274,8 +277,7 @@ def run_worker(inst: Instance, seed: int, worker: int, budget_s: float | None, m
                 if made == 0:
                     ep.unshrinkable = ep.cost
             else:
-                move = ruin_and_recreate if rng.random() < cfg.ruin_rate else relocate
-                name, step = move.__name__, move(inst, cache, rotations, ep.layout, ep.cost, cfg, rng, ep.prior)
+                name, step = heuristic_move(inst, cache, rotations, ep.layout, ep.cost, cfg, rng, ep.prior)
             res.moves += max(made, 1)   # a compression counts every copy move it made
             ep.moves += 1
             if name == "compress" or not strip_mode:   # in strip mode patience counts exploration attempts

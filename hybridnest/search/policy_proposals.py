@@ -18,7 +18,10 @@ teacher.py) learned to choose. With `prior_temperature`, it draws one of them by
 weights instead (PriorReading). The search keeps its diversity and its cost: between two passes
 a score is a lookup. An episode restarting from the elite buffer draws `prior_elites` elites and
 starts from the one the critic values most (`PolicyProposer.best_start`: the improvement the
-policy expects from there, one batched pass).
+policy expects from there, one batched pass). As an angle prior (`PolicyProposer.angle_weights`,
+`prior_angles`), one pass at the start of a solve gives every item a distribution over its
+angles, which a share of the rotation proposals draws from: the kit's outlines do not change
+during a solve, so it costs one forward pass per worker, whatever the budget.
 """
 
 from __future__ import annotations
@@ -29,7 +32,7 @@ from pathlib import Path
 
 import numpy as np
 
-from hybridnest.env import LayoutView, rotation_bin
+from hybridnest.env import KIT_VIEWS, LayoutView, rotation_bin
 from hybridnest.forbidden import Placement, best_placement
 from hybridnest.instance import Instance
 from hybridnest.layout import Layout, layout_cost
@@ -149,6 +152,26 @@ class PolicyProposer:
             pooled.append(dict(zip(angles, mixture.tolist())))
         moves = [dict(zip(self.allowed_angles[k], per_copy[c].tolist())) for c, k in enumerate(self.inst.copies)]
         return PriorReading(items, moves, pooled, self.cfg.prior_temperature)
+
+    def angle_weights(self, rng: np.random.Generator, frame: list[list[float]],
+                      views: int = KIT_VIEWS) -> list[np.ndarray]:
+        """The angle prior, read once per solve: per item, a probability for each of its
+        allowed angles. One stage-1 pass over `views` kit layouts (LayoutView.kit_layouts, each
+        item turned to one of `frame[item]`, its own axes, as the `angles` teacher shows them);
+        each copy's rotation head, turned from the copy's shown rotation to absolute angles, is
+        averaged over the views and the item's copies."""
+        layouts = self.view.kit_layouts(rng, views, frame)
+        _, _, s1 = self.stage1_logits(layouts, [0.0] * len(layouts),
+                                      [self.inst.total_area / layout_cost(self.inst, lay) for lay in layouts])
+        probs = self.torch.softmax(s1.rotation_logits.float(), dim=-1).numpy()
+        out = []
+        for allowed, copies in zip(self.view.allowed, self.item_copies):
+            mass = np.zeros(len(allowed))
+            for v, lay in enumerate(layouts):
+                for c in copies:
+                    mass += probs[v, c, rotation_bin(float(lay.rotation[c]), allowed)]
+            out.append(mass / mass.sum())
+        return out
 
     def best_start(self, layouts: list[Layout]) -> int:
         """Which of `layouts` the critic values most as an episode's start (step 0, its own

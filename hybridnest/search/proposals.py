@@ -14,7 +14,7 @@ import numpy as np
 
 from hybridnest.construct import insert_copies
 from hybridnest.forbidden import Placement, best_placement
-from hybridnest.geometry import angle_gaps, axis_share, min_area_rect_angle
+from hybridnest.geometry import angle_gaps, axis_share, hull_edge_angles, min_area_rect_angle
 from hybridnest.instance import Instance
 from hybridnest.layout import Layout, copy_boxes, rotated_box
 from hybridnest.nfp_cache import NFPCache
@@ -33,21 +33,28 @@ class RotationProposal:
         self.inst, self.cfg = inst, cfg
         self.explore = True
         self.prior = None   # a PriorReading, set by the driver for the episode it moves (a start: the last one's)
+        self.angle_weights: list[np.ndarray] | None = None   # per item, a probability per allowed angle:
+        # the learned angle prior (PolicyProposer.angle_weights), read once per solve
         self.allowed = [inst.allowed_rotations(k) for k in range(len(inst.items))]
         self.used: list[list[float]] = [[] for _ in inst.items]
         self.aligned = [self._aligned(k) for k in range(len(inst.items))]
         for k, it in enumerate(inst.items):   # boards turn by quarter turns on their own axes
             if it.rotations is None and axis_share(it.outline) >= cfg.quarter_turns:
                 self.allowed[k] = np.array(self.aligned[k])
+        self.edges = [self._on_grid(k, hull_edge_angles(it.outline, cfg.edge_count)) for k, it in enumerate(inst.items)]
 
     def _aligned(self, k: int) -> list[float]:
         """The allowed angles nearest to the item's own axes (its minimum-area rectangle turned
         by quarter turns): boards pack well along them."""
         base = min_area_rect_angle(self.inst.items[k].outline)
+        return self._on_grid(k, [base + 90.0 * q for q in range(4)])
+
+    def _on_grid(self, k: int, angles: list[float]) -> list[float]:
+        """The allowed angles of item k nearest to `angles`, each once, in order."""
         allowed = self.allowed[k]
         out = []
-        for q in range(4):
-            a = float(allowed[int(np.argmin(angle_gaps(allowed, base + 90.0 * q)))])
+        for target in angles:
+            a = float(allowed[int(np.argmin(angle_gaps(allowed, target)))])
             if a not in out:
                 out.append(a)
         return out
@@ -77,6 +84,12 @@ class RotationProposal:
         if u < cfg.aligned_rotation:
             return self._uniform(k, self.aligned[k], rng), True
         u -= cfg.aligned_rotation
+        if u < cfg.edge_rotation:
+            return self._uniform(k, self.edges[k], rng), True
+        u -= cfg.edge_rotation
+        if self.angle_weights is not None and u < cfg.prior_angles:
+            return float(allowed[int(rng.choice(len(allowed), p=self.angle_weights[k]))]), True
+        u -= cfg.prior_angles
         if self.used[k] and u < cfg.cached_rotation:
             return self._uniform(k, self.used[k], rng), False
         return self._uniform(k, allowed, rng), True
@@ -214,3 +227,12 @@ def ruin_and_recreate(inst: Instance, cache: NFPCache, rotations: RotationPropos
     if new_cost is None or not not_worse(new_cost, cost):
         return None
     return out, new_cost
+
+
+def heuristic_move(inst: Instance, cache: NFPCache, rotations: RotationProposal, layout: Layout,
+                   cost: float, cfg: SearchConfig, rng: np.random.Generator,
+                   prior=None) -> tuple[str, tuple[Layout, float] | None]:
+    """One move of the heuristic's mix: a ruin-and-recreate with probability `ruin_rate`, else
+    a relocation; the move's name and its result (None when it would be worse)."""
+    move = ruin_and_recreate if rng.random() < cfg.ruin_rate else relocate
+    return move.__name__, move(inst, cache, rotations, layout, cost, cfg, rng, prior)

@@ -1,5 +1,6 @@
 """Teachers for the policy (hybridnest/policy/imitation.py): samples of (observation, ∂F tokens,
-copy, rotation bin, ∂F point) drawn from the search, in two kinds (`TEACHERS`).
+copy, rotation bin, ∂F point) or of candidates and their worth, drawn from the search, in the
+kinds of `TEACHERS`.
 
 `heuristic`: samples of the search's own proposal (hybridnest/search/proposals.py): the copy it picks (biased to
 the bounding box's edge), the rotation it draws (keep, nudge, the item's axes or fresh), and, on
@@ -30,6 +31,10 @@ by the same random numbers. A one-step gain rewards the draw that improves now, 
 takes anyway; the lookahead rewards the draw that opens the next improvements, and a rejected
 draw scores what the walk would find without it.
 
+`angles` (issue 20, "encode once"): the angles the full search's best layouts give each item,
+asked of the kit as it looks before the search starts (each item at a random rotation, in
+shelves), for an angle prior read once per solve (SearchConfig.prior_angles).
+
 `store_samples` (`hybridnest teach`) draws a teacher's samples into a folder in seeded shards, so
 a long generation runs in the background, resumes where it stopped and trains any number of
 runs (`hybridnest train --imitation-data`, read by hybridnest/policy/imitation.py's
@@ -49,7 +54,7 @@ from pathlib import Path
 import numpy as np
 
 from hybridnest.construct import construct
-from hybridnest.env import KitSource, LayoutView, rotation_bin
+from hybridnest.env import KIT_VIEWS, ROTATION_BINS, KitSource, LayoutView, rotation_bin
 from hybridnest.errors import InputError
 from hybridnest.forbidden import best_placement
 from hybridnest.instance import Instance
@@ -58,8 +63,7 @@ from hybridnest.nfp_cache import NFPCache
 
 from .config import SearchConfig
 from .driver import run_worker
-from .proposals import (RotationProposal, draw_move, not_worse, pick_copy, place_move, relocate,
-                        ruin_and_recreate)
+from .proposals import RotationProposal, draw_move, heuristic_move, not_worse, pick_copy, place_move
 
 SHARD = 64               # samples a stored shard holds: what a stopped `store_samples` redoes at most
 SEARCH_TEACHER_MOVES = 4000   # moves of the search per kit whose best layout teaches (one worker; a
@@ -70,6 +74,7 @@ RANKING_CANDIDATES = 8   # relocations drawn at each state of a ranking walk ...
 RANKING_WALK = 48        # ... of this many heuristic moves, from each of a kit's two starts
 RANKING_TIE = 1e-9       # gains (relative cost) closer than this are equal
 RANKING_LOOKAHEAD = 32   # the `lookahead` teacher's heuristic moves after each draw
+ANGLE_SMOOTH = 1         # the `angles` teacher's targets: the bins within this many of a best angle
 
 
 def _sample(view: LayoutView, cache: NFPCache, layout: Layout, c: int, k: int, target: np.ndarray,
@@ -162,8 +167,7 @@ def _lookahead_cost(inst: Instance, cache: NFPCache, rotations: RotationProposal
     used = [list(u) for u in rotations.used]
     least = cost
     for _ in range(moves):
-        move = ruin_and_recreate if rng.random() < cfg.ruin_rate else relocate
-        step = move(inst, cache, rotations, layout, cost, cfg, rng)
+        _, step = heuristic_move(inst, cache, rotations, layout, cost, cfg, rng)
         if step is not None:
             layout, cost = step
             least = min(least, cost)
@@ -216,8 +220,45 @@ def ranking_samples(kits: KitSource, count: int, seed: int, improving_only: bool
     return out
 
 
+def angle_samples(kits: KitSource, count: int, seed: int, improving_only: bool = False,
+                  moves: int = SEARCH_TEACHER_MOVES) -> list[dict]:
+    """`count` samples of the angles the full search's best layouts give each item (the module's
+    `angles` teacher): for each of KIT_VIEWS kit layouts (LayoutView.kit_layouts: the kit as
+    the search sees it before it starts, each item along its own axes, RotationProposal.aligned,
+    in a random quarter turn) and each copy, all ROTATION_BINS relative bins of the copy as
+    candidates, the best being those that turn it to its best layout's angle, or a quarter turn
+    from it (the layout turned by quarter turns is as good). The listwise loss then fits the
+    rotation head's distribution to the angles that survive, relative to the item's own axes.
+    (Shown at random rotations instead, the model had to learn that the answer turns with the
+    outline: on 7232 samples its held-out draws hit a best angle at chance, 1.7 %.) A sample also keeps the bins of the heuristic's aligned and
+    hull-edge angles (RotationProposal), to compare with. `improving_only` has nothing to
+    filter here."""
+    rng = np.random.default_rng([seed, 96])
+    cfg = SearchConfig()
+    out: list[dict] = []
+    bins = np.arange(ROTATION_BINS)
+    for inst, best, _, rotations, view in _searched_kits(kits, rng, moves, cfg, lambda: len(out) < count):
+        for layout in view.kit_layouts(rng, KIT_VIEWS, rotations.aligned):
+            obs = view.observe(layout, 0.0, inst.total_area / layout_cost(inst, layout))
+            for c, k in enumerate(inst.copies):
+                turns = [rotation_bin(float(layout.rotation[c]), float(best.rotation[d]) + 90.0 * q)
+                         for d in np.flatnonzero(np.asarray(inst.copies) == k) for q in range(4)]
+                off = np.abs((bins[:, None] - np.array(turns)[None, :] + ROTATION_BINS // 2) % ROTATION_BINS
+                             - ROTATION_BINS // 2).min(axis=1)
+                shown = float(layout.rotation[c])
+                out.append({"obs": obs, "candidates": np.stack([np.full(ROTATION_BINS, c), bins], axis=1),
+                            "best": off <= ANGLE_SMOOTH,
+                            # the heuristic's own angles, to compare with (scripts/imitation_heads.py)
+                            "aligned": rotation_bin(shown, rotations.aligned[k]),
+                            "edges": rotation_bin(shown, rotations.edges[k])})
+                if len(out) >= count:
+                    return out
+    return out
+
+
 TEACHERS = {"heuristic": heuristic_samples, "search": search_samples,   # Args.imitation_teacher
-            "ranking": ranking_samples, "lookahead": partial(ranking_samples, lookahead=RANKING_LOOKAHEAD)}
+            "ranking": ranking_samples, "lookahead": partial(ranking_samples, lookahead=RANKING_LOOKAHEAD),
+            "angles": angle_samples}
 
 
 def _shard_path(folder: Path, s: int) -> Path:
