@@ -97,9 +97,9 @@ def min_area_rect_angle(points: np.ndarray) -> float:
 def hull_edge_angles(points: np.ndarray, count: int) -> list[float]:
     """The rotations (degrees, CCW, in [0, 360)) that lay one of the `count` longest edges of the
     points' convex hull along an axis, in quarter turns, longest edge first. A copy on the side
-    of a bounding box packs flush there; in the search's best layouts 40 % of the copies have a
-    long hull edge within 0.3 degrees of an axis (2 % at random rotations), mostly the longest
-    or second longest (benchmarks/README.md, "Hull-edge rotations")."""
+    of a bounding box packs flush there: of these angles for the 3 longest edges, 22.5 % are
+    within half a degree of the angle the search's best layout gives the item, against 1.7 %
+    of all angles (hybridnest/policy/checkpoints/README.md, "the angle prior")."""
     hull = convex_hull(points)
     if len(hull) < 3:
         return [0.0, 90.0, 180.0, 270.0]
