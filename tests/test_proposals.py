@@ -2,11 +2,10 @@
 
 import numpy as np
 import pytest
-
-from hybridnest import load_instance
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
+from hybridnest import load_instance
 from hybridnest.geometry import convex_hull, hull_edge_angles, rotate
 from hybridnest.nfp_cache import NFPCache
 from hybridnest.verify import layout_problems

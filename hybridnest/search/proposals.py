@@ -33,8 +33,9 @@ class RotationProposal:
         self.inst, self.cfg = inst, cfg
         self.explore = True
         self.prior = None   # a PriorReading, set by the driver for the episode it moves (a start: the last one's)
-        self.angle_weights: list[np.ndarray] | None = None   # per item, a probability per allowed angle:
-        # the learned angle prior (PolicyProposer.angle_weights), read once per solve
+        # the learned angle prior, read once per solve (PolicyProposer.angle_weights): per item,
+        # a probability per allowed angle
+        self.angle_weights: list[np.ndarray] | None = None
         self.allowed = [inst.allowed_rotations(k) for k in range(len(inst.items))]
         self.used: list[list[float]] = [[] for _ in inst.items]
         self.aligned = [self._aligned(k) for k in range(len(inst.items))]

@@ -32,8 +32,8 @@ takes anyway; the lookahead rewards the draw that opens the next improvements, a
 draw scores what the walk would find without it.
 
 `angles` (issue 20, "encode once"): the angles the full search's best layouts give each item,
-asked of the kit as it looks before the search starts (each item at a random rotation, in
-shelves), for an angle prior read once per solve (SearchConfig.prior_angles).
+asked of the kit as it looks before the search starts (in shelves, each item along its own
+axes in a random quarter turn), for an angle prior read once per solve (SearchConfig.prior_angles).
 
 `store_samples` (`hybridnest teach`) draws a teacher's samples into a folder in seeded shards, so
 a long generation runs in the background, resumes where it stopped and trains any number of
@@ -230,22 +230,24 @@ def angle_samples(kits: KitSource, count: int, seed: int, improving_only: bool =
     from it (the layout turned by quarter turns is as good). The listwise loss then fits the
     rotation head's distribution to the angles that survive, relative to the item's own axes.
     (Shown at random rotations instead, the model had to learn that the answer turns with the
-    outline: on 7232 samples its held-out draws hit a best angle at chance, 1.7 %.) A sample also keeps the bins of the heuristic's aligned and
-    hull-edge angles (RotationProposal), to compare with. `improving_only` has nothing to
-    filter here."""
+    outline: on 7232 samples its held-out draws hit a best angle at chance, 1.7 %.) A sample
+    also keeps the bins of the heuristic's aligned and hull-edge angles (RotationProposal), to
+    compare with. `improving_only` has nothing to filter here."""
     rng = np.random.default_rng([seed, 96])
     cfg = SearchConfig()
     out: list[dict] = []
     bins = np.arange(ROTATION_BINS)
     for inst, best, _, rotations, view in _searched_kits(kits, rng, moves, cfg, lambda: len(out) < count):
+        # per item, its copies' best angles and their quarter turns
+        best_angles = [[float(best.rotation[d]) + 90.0 * q for d in np.flatnonzero(np.asarray(inst.copies) == k)
+                        for q in range(4)] for k in range(len(inst.items))]
         for layout in view.kit_layouts(rng, KIT_VIEWS, rotations.aligned):
             obs = view.observe(layout, 0.0, inst.total_area / layout_cost(inst, layout))
             for c, k in enumerate(inst.copies):
-                turns = [rotation_bin(float(layout.rotation[c]), float(best.rotation[d]) + 90.0 * q)
-                         for d in np.flatnonzero(np.asarray(inst.copies) == k) for q in range(4)]
-                off = np.abs((bins[:, None] - np.array(turns)[None, :] + ROTATION_BINS // 2) % ROTATION_BINS
-                             - ROTATION_BINS // 2).min(axis=1)
                 shown = float(layout.rotation[c])
+                turns = rotation_bin(shown, best_angles[k])
+                off = np.abs((bins[:, None] - turns[None, :] + ROTATION_BINS // 2) % ROTATION_BINS
+                             - ROTATION_BINS // 2).min(axis=1)
                 out.append({"obs": obs, "candidates": np.stack([np.full(ROTATION_BINS, c), bins], axis=1),
                             "best": off <= ANGLE_SMOOTH,
                             # the heuristic's own angles, to compare with (scripts/imitation_heads.py)
