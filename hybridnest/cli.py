@@ -400,7 +400,8 @@ def _cmd_teach(args) -> int:
     info = _kits_info(args)
     kits = _training_kits(info)
     written = store_samples(kits, args.teacher, args.samples, args.seed, Path(args.out), args.improving_only,
-                            args.jobs, about=info, log=lambda line: print(line, file=sys.stderr, flush=True))
+                            args.jobs, about=info, log=lambda line: print(line, file=sys.stderr, flush=True),
+                            moves=args.teacher_moves)
     print(f"{args.out}: {written} shards drawn now; train on them with --imitation {args.samples} "
           f"--imitation-data {args.out}")
     return 0
@@ -511,6 +512,10 @@ def build_parser() -> argparse.ArgumentParser:
     te.add_argument("--improving-only", action="store_true",
                     help="only samples whose way back (ranking, lookahead: whose best candidate) lowers the cost")
     te.add_argument("--seed", type=int, default=0)
+    te.add_argument("--teacher-moves", type=int, default=None,
+                    help="moves of the full search per kit whose best layout teaches (search, ranking, "
+                         "lookahead, angles; default: search/teacher.py's SEARCH_TEACHER_MOVES, whose layouts "
+                         "are worse than a 60 s solve's)")
     te.add_argument("--jobs", type=int, default=1, help="processes drawing shards")
     te.set_defaults(run=_cmd_teach)
     d = sub.add_parser("dataset", help="the polygon dataset of natural outlines")

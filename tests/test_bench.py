@@ -103,3 +103,30 @@ def test_anytime_curves_read_each_run_s_history_and_resume(tmp_path):
         assert kept["occupancy"] == pytest.approx(float(r["final"]), abs=1e-6)
     again = subprocess.run(args, capture_output=True, text=True)
     assert again.returncode == 0 and again.stdout == p.stdout and len(list(csv.DictReader(out.open()))) == len(rows)
+
+
+def test_portfolio_headroom_scores_each_seeds_pick_on_the_other_seed(tmp_path):
+    spec = importlib.util.spec_from_file_location(
+        "portfolio_headroom", Path(__file__).resolve().parent.parent / "scripts" / "portfolio_headroom.py")
+    script = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(script)
+    occupancy = {0: {"default": (0.70, 0.70), "compress": (0.69, 0.69), "relocate": (0.71, 0.71),
+                     "elites": (0.70, 0.695)},
+                 1: {"default": (0.72, 0.70), "compress": (0.70, 0.73), "relocate": (0.71, 0.70),
+                     "elites": (0.70, 0.70)},
+                 2: {"default": (0.50, 0.50)}}   # not solved by every configuration: left out
+    path = tmp_path / "portfolio.csv"
+    with path.open("w", newline="") as f:
+        w = csv.DictWriter(f, script.FIELDS)
+        w.writeheader()
+        for kit, configs in occupancy.items():
+            for config, per_seed in configs.items():
+                for seed, occ in zip(script.SEEDS, per_seed):
+                    w.writerow({"kit": kit, "name": f"k{kit}", "config": config, "seed": seed,
+                                "occupancy": occ, "moves": 1})
+    h = script.headroom(path)
+    # kit 0: relocate is best on both seeds, +1 pp on the other; kit 1: seed 0's pick is the
+    # default (0 pp on seed 1), seed 1's is compress (-2 pp on seed 0)
+    assert h["kits"] == 2 and h["oracle"] == pytest.approx(0.0, abs=1e-9)
+    assert (h["oracle_better"], h["oracle_worse"], h["agree"]) == (2, 1, 0.5)
+    assert h["gap"]["relocate"] == pytest.approx(0.25) and (h["better"]["relocate"], h["worse"]["relocate"]) == (1, 1)

@@ -416,6 +416,14 @@ def test_teach_stores_seeded_shards_that_resume_and_train(tmp_path):
     assert p.returncode == 0 and "1 of 2 shards" in p.stderr and shards[1].read_bytes() == drawn
     p = cli(*teach, "--samples", str(SHARD + 1), "--seed", "1")
     assert p.returncode == 2 and len(p.stderr.strip().splitlines()) == 1
+    p = cli(*teach, "--samples", str(SHARD + 1), "--teacher-moves", "30")   # the heuristic teacher does not search
+    assert p.returncode == 2 and len(p.stderr.strip().splitlines()) == 1
+    searched = ["teach", "--teacher", "angles", "--instances", str(EXAMPLES / "pcb4.json"), "--samples", "1",
+                "--out", str(tmp_path / "angles")]
+    p = cli(*searched, "--teacher-moves", "30")
+    assert p.returncode == 0 and json.loads((tmp_path / "angles" / "teach.json").read_text())["moves"] == 30
+    p = cli(*searched, "--teacher-moves", "40")   # a longer search is another folder's settings
+    assert p.returncode == 2 and len(p.stderr.strip().splitlines()) == 1
     cfg = tmp_path / "ppo.json"
     cfg.write_text(json.dumps({"episode_steps": 6, "warmup_steps": 2, "minibatch_size": 4, "update_epochs": 1,
                                "imitation_epochs": 1}))

@@ -67,7 +67,9 @@ from .proposals import RotationProposal, draw_move, heuristic_move, not_worse, p
 
 SHARD = 64               # samples a stored shard holds: what a stopped `store_samples` redoes at most
 SEARCH_TEACHER_MOVES = 4000   # moves of the search per kit whose best layout teaches (one worker; a
-                              # move count, not seconds, so the samples are the same on any machine)
+                              # move count, not seconds, so the samples are the same on any machine).
+                              # Its layouts are 2.5-2.9 pp worse than the 60 s race's own search
+                              # (scripts/teacher_quality.py): `hybridnest teach --teacher-moves` asks more
 DISPLACED = 32           # samples per best layout: one copy displaced each
 DISPLACE_NEAR = 0.25     # share of the ∂F points nearest its best translation a displaced copy goes to
 RANKING_CANDIDATES = 8   # relocations drawn at each state of a ranking walk ...
@@ -267,10 +269,15 @@ def _shard_path(folder: Path, s: int) -> Path:
     return folder / f"shard_{s:05d}.pkl"
 
 
-def _store_shard(kits: KitSource, teacher: str, seed: int, s: int, improving_only: bool, folder: Path) -> None:
-    """Shard s: SHARD samples of the teacher drawn with the seed (seed, s)."""
+SEARCHING_TEACHERS = ("search", "ranking", "lookahead", "angles")   # those that take `moves`
+
+
+def _store_shard(kits: KitSource, teacher: str, seed: int, s: int, improving_only: bool, folder: Path,
+                 moves: dict) -> None:
+    """Shard s: SHARD samples of the teacher drawn with the seed (seed, s); `moves` is empty or
+    {"moves": the full search's moves per kit}."""
     samples = TEACHERS[teacher](kits, SHARD, int(np.random.SeedSequence([seed, s]).generate_state(1)[0]),
-                                improving_only=improving_only)
+                                improving_only=improving_only, **moves)
     path = _shard_path(folder, s)
     part = path.with_suffix(".part")
     part.write_bytes(pickle.dumps(samples, protocol=pickle.HIGHEST_PROTOCOL))
@@ -278,17 +285,22 @@ def _store_shard(kits: KitSource, teacher: str, seed: int, s: int, improving_onl
 
 
 def store_samples(kits: KitSource, teacher: str, count: int, seed: int, folder: Path,
-                  improving_only: bool = False, jobs: int = 1, about: dict | None = None, log=print) -> int:
+                  improving_only: bool = False, jobs: int = 1, about: dict | None = None, log=print,
+                  moves: int | None = None) -> int:
     """Store `count` samples of `teacher` (TEACHERS) in `folder` as ceil(count / SHARD) shards,
     shard s drawn with seed (seed, s): a stopped call resumes at the shards it lacks and any split
     into calls or `jobs` stores the same samples. `about` (the kits' description) goes with the
     teacher and seed into the folder's teach.json; a folder made with other settings is refused.
-    Returns the number of shards written by this call."""
+    `moves` (SEARCHING_TEACHERS only) sets how long the full search runs per kit, instead of
+    SEARCH_TEACHER_MOVES. Returns the number of shards written by this call."""
     from joblib import Parallel, delayed
 
+    if moves is not None and (teacher not in SEARCHING_TEACHERS or moves < 1):
+        raise InputError(f"--teacher-moves: only the {', '.join(SEARCHING_TEACHERS)} teachers search, for >= 1 moves")
     folder.mkdir(parents=True, exist_ok=True)
+    searched = {} if moves is None else {"moves": moves}   # a folder of the default reads as before
     settings = {"teacher": teacher, "seed": seed, "improving_only": improving_only, "shard": SHARD,
-                "kits": about or {}}
+                "kits": about or {}, **searched}
     record = folder / "teach.json"
     if record.exists() and json.loads(record.read_text()) != settings:
         raise InputError(f"{folder}: its samples were drawn with other settings ({record})")
@@ -296,5 +308,6 @@ def store_samples(kits: KitSource, teacher: str, count: int, seed: int, folder: 
     shards = -(-count // SHARD)
     todo = [s for s in range(shards) if not _shard_path(folder, s).exists()]
     log(f"{folder}: {len(todo)} of {shards} shards of {SHARD} samples to draw")
-    Parallel(n_jobs=jobs)(delayed(_store_shard)(kits, teacher, seed, s, improving_only, folder) for s in todo)
+    Parallel(n_jobs=jobs)(delayed(_store_shard)(kits, teacher, seed, s, improving_only, folder, searched)
+                          for s in todo)
     return len(todo)
