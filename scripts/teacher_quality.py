@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import argparse
 import csv
+import time
 from collections import defaultdict
 from pathlib import Path
 
@@ -19,8 +20,7 @@ import numpy as np
 
 
 def teacher_occupancy(kit: Path, moves: int, seed: int) -> tuple[str, int, float, float]:
-    import time
-
+    """The kit's name, `moves`, and the occupancy and seconds of one worker's full search."""
     from hybridnest.instance import load_instance
     from hybridnest.search.config import SearchConfig
     from hybridnest.search.driver import run_worker

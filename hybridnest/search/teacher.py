@@ -263,13 +263,11 @@ def angle_samples(kits: KitSource, count: int, seed: int, improving_only: bool =
 TEACHERS = {"heuristic": heuristic_samples, "search": search_samples,   # Args.imitation_teacher
             "ranking": ranking_samples, "lookahead": partial(ranking_samples, lookahead=RANKING_LOOKAHEAD),
             "angles": angle_samples}
+SEARCHING_TEACHERS = ("search", "ranking", "lookahead", "angles")   # those that take `moves`
 
 
 def _shard_path(folder: Path, s: int) -> Path:
     return folder / f"shard_{s:05d}.pkl"
-
-
-SEARCHING_TEACHERS = ("search", "ranking", "lookahead", "angles")   # those that take `moves`
 
 
 def _store_shard(kits: KitSource, teacher: str, seed: int, s: int, improving_only: bool, folder: Path,
