@@ -21,7 +21,6 @@ from __future__ import annotations
 
 import argparse
 import csv
-from dataclasses import replace
 from pathlib import Path
 
 import numpy as np
@@ -45,7 +44,7 @@ def solve_kit(dataset: Path, tier: int, index: int, budget_s: float) -> list[dic
     inst = PolygonDataset(dataset).sample_kit(np.random.default_rng([tier, index, 95]), "train", tier)
     rows = []
     for name, overrides in PORTFOLIO.items():
-        cfg = replace(SearchConfig(), **overrides)
+        cfg = SearchConfig.from_dict(overrides)
         for seed in SEEDS:
             res = run_worker(inst, seed, 0, budget_s, None, cfg)
             rows.append({"kit": index, "name": "-".join(it.id for it in inst.items), "config": name, "seed": seed,

@@ -2,10 +2,10 @@
 layouts a teacher learns from are better than what the search reaches at the race's budget.
 
 For every kit of a benchmark folder: the full search of one worker for a fixed move count (the
-`search` / `angles` teachers' SEARCH_TEACHER_MOVES by default), at a few seeds, against a solver
+searching teachers' SEARCH_TEACHER_MOVES by default), at a few seeds, against a solver
 column of a `hybridnest bench` CSV on the same kits (heuristic-only at the protocol's budget).
 
-    python scripts/teacher_quality.py benchmarks/p4 benchmarks/results/p4_now.csv --moves 4000 40000
+    python scripts/teacher_quality.py benchmarks/p4 benchmarks/results/p4_now.csv --moves 4000 20000
 """
 
 from __future__ import annotations

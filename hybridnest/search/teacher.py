@@ -45,6 +45,7 @@ They live here, not in policy/, because they drive the search: policy/ never imp
 
 from __future__ import annotations
 
+import inspect
 import json
 import os
 import pickle
@@ -263,7 +264,8 @@ def angle_samples(kits: KitSource, count: int, seed: int, improving_only: bool =
 TEACHERS = {"heuristic": heuristic_samples, "search": search_samples,   # Args.imitation_teacher
             "ranking": ranking_samples, "lookahead": partial(ranking_samples, lookahead=RANKING_LOOKAHEAD),
             "angles": angle_samples}
-SEARCHING_TEACHERS = ("search", "ranking", "lookahead", "angles")   # those that take `moves`
+SEARCHING_TEACHERS = tuple(name for name, draw in TEACHERS.items()   # those whose search length is `moves`
+                           if "moves" in inspect.signature(draw).parameters)
 
 
 def _shard_path(folder: Path, s: int) -> Path:
@@ -271,11 +273,11 @@ def _shard_path(folder: Path, s: int) -> Path:
 
 
 def _store_shard(kits: KitSource, teacher: str, seed: int, s: int, improving_only: bool, folder: Path,
-                 moves: dict) -> None:
-    """Shard s: SHARD samples of the teacher drawn with the seed (seed, s); `moves` is empty or
-    {"moves": the full search's moves per kit}."""
+                 options: dict) -> None:
+    """Shard s: SHARD samples of the teacher drawn with the seed (seed, s) and the keyword
+    `options` (store_samples' `searched`)."""
     samples = TEACHERS[teacher](kits, SHARD, int(np.random.SeedSequence([seed, s]).generate_state(1)[0]),
-                                improving_only=improving_only, **moves)
+                                improving_only=improving_only, **options)
     path = _shard_path(folder, s)
     part = path.with_suffix(".part")
     part.write_bytes(pickle.dumps(samples, protocol=pickle.HIGHEST_PROTOCOL))
