@@ -75,6 +75,21 @@ def test_inference_server_serves_the_same_actions(checkpoint):
     assert both.problems() == [] and both.stats["moves"] == 24
 
 
+def test_the_parent_does_not_import_torch_to_learn_there_is_no_gpu():
+    # importing torch in the parent only to ask for CUDA delayed every worker's start by 2 s
+    import subprocess
+    import sys
+
+    code = ("import sys; from hybridnest.search.config import SearchConfig; "
+            "from hybridnest.search.workers import _torch_has_gpu_build, _wants_server; "
+            "wants = _wants_server(SearchConfig(policy='p.pt')); "
+            "print(_torch_has_gpu_build(), wants, 'torch' in sys.modules)")
+    gpu_build, wants, imported = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
+                                                check=True).stdout.split()
+    assert wants == str(gpu_build == "True" and torch.cuda.is_available())
+    assert imported == gpu_build   # torch is imported only where it was built for a GPU
+
+
 @pytest.mark.parametrize("stage2, accept", [("exact", "improve"), ("policy", "always")])
 def test_policy_guided_solve_is_valid_and_deterministic(checkpoint, stage2, accept):
     inst = load_instance(EXAMPLES / "holes.json")

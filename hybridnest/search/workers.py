@@ -11,6 +11,7 @@ nothing, so they are deterministic for a seed and a worker count.
 from __future__ import annotations
 
 import fcntl
+import importlib.util
 import pickle
 import signal
 import threading
@@ -161,9 +162,22 @@ def _wants_server(cfg: SearchConfig) -> bool:
         return False
     if cfg.policy_server == "on":
         return True
+    if not _torch_has_gpu_build():
+        return False
     import torch
 
     return torch.cuda.is_available()
+
+
+def _torch_has_gpu_build() -> bool:
+    """Whether the installed torch was built for a GPU (CUDA or ROCm), told from its library
+    folder: importing torch in the parent only to learn that it has no GPU held every worker's
+    start back by 2 s on 2 cores (10 % of a 20 s budget)."""
+    spec = importlib.util.find_spec("torch")
+    if spec is None or not spec.submodule_search_locations:
+        return False
+    lib = Path(next(iter(spec.submodule_search_locations))) / "lib"
+    return any(lib.glob("libtorch_cuda*")) or any(lib.glob("libtorch_hip*"))
 
 
 def _run_workers(args: list[tuple], on_progress, stop: threading.Event, shared: Shared) -> list[WorkerResult]:
