@@ -212,6 +212,6 @@ def test_a_solve_ranked_by_the_prior_is_valid_deterministic_and_differs_from_the
             values.append(float(prop.model.value(h, ob["mask"], ob["scalars"])))
     assert prop.best_start(starts) == int(np.argmax(values))
     for bad in ({"prior_rotations": 0}, {"prior_moves": 0}, {"prior_elites": 0}, {"prior_every": 0},
-                {"prior_temperature": -1.0}):
+                {"prior_temperature": -1.0}, {"elite_tournament": 0}):
         with pytest.raises(ValueError):
             SearchConfig.from_dict(bad)

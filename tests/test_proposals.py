@@ -103,6 +103,23 @@ def test_final_phase_starts_every_episode_from_the_best(monkeypatch, final_share
     assert res.occupancy >= inst.total_area / layout_cost(inst, warm) * (1 - 1e-12)
 
 
+@settings(max_examples=30, deadline=None)
+@given(st.lists(st.floats(0.1, 0.9), min_size=1, max_size=12), st.integers(1, 5), st.integers(0, 2**32 - 1))
+def test_an_elite_tournament_takes_the_best_of_its_uniform_draws(occupancies, draws, seed):
+    from hybridnest.layout import Layout
+    from hybridnest.search.elite_buffer import EliteBuffer
+
+    buffer = EliteBuffer(min_size=len(occupancies))
+    for k, occ in enumerate(occupancies):   # distinct layouts (a copy at x = k)
+        buffer.add(occ, Layout(np.zeros(1), np.array([[float(k), 0.0]])))
+    ranked = buffer.entries()
+    picks = np.random.default_rng(seed).integers(len(ranked), size=draws)
+    chosen = buffer.sample(np.random.default_rng(seed), draws)
+    assert chosen.translation[0, 0] == ranked[int(picks.min())][1].translation[0, 0]   # the best of the draws
+    if draws == 1:   # the seed's uniform draw, with the random stream it always took
+        assert int(picks[0]) == int(np.random.default_rng(seed).integers(len(ranked)))
+
+
 def test_aimed_starts_keep_the_box_shape():
     # 20 copies: the plain least-area greedy grows a strip (a copy at the short end enlarges
     # the box least); a start aimed at aspect a stays near a x 1, and valid

@@ -11,6 +11,7 @@ class SearchConfig:
     elite_fraction: float = 0.001   # the seed: best 0.1 % of the layouts seen ...
     elite_min: int = 8              # ... but never fewer than this
     elite_rate: float = 0.3         # the seed: 30 % of episode starts resample the elite buffer
+    elite_tournament: int = 1       # ... each from the best of this many uniform draws (1: the seed's one draw)
     final_share: float = 0.2        # the last part of the budget starts every episode from the best layout
     aspect_starts: float = 0.5      # share of constructive starts aimed at a box shape (construct.py) ...
     aspect_max: float = 2.0         # ... of aspect ratio drawn log-uniformly in [1, aspect_max]
@@ -82,8 +83,10 @@ class SearchConfig:
             raise ValueError("aspect_starts and lattice_starts must be in [0, 1] and aspect_max >= 1")
         if not 0 <= cfg.policy_mix <= 1 or cfg.policy_temperature <= 0 or cfg.policy_episodes < 1:
             raise ValueError("policy_mix must be in [0, 1], policy_temperature > 0, policy_episodes >= 1")
-        if min(cfg.prior_rotations, cfg.prior_copies, cfg.prior_moves, cfg.prior_elites, cfg.prior_every) < 1:
-            raise ValueError("prior_rotations, prior_copies, prior_moves, prior_elites and prior_every must be >= 1")
+        if min(cfg.prior_rotations, cfg.prior_copies, cfg.prior_moves, cfg.prior_elites, cfg.prior_every,
+               cfg.elite_tournament) < 1:
+            raise ValueError("prior_rotations, prior_copies, prior_moves, prior_elites, prior_every and "
+                             "elite_tournament must be >= 1")
         if not 0 <= cfg.prior_angles <= 1 or not 0 <= cfg.edge_rotation <= 1 or cfg.edge_count < 1:
             raise ValueError("prior_angles and edge_rotation must be in [0, 1], edge_count >= 1")
         if cfg.prior_temperature < 0:

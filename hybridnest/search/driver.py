@@ -183,7 +183,7 @@ def run_worker(inst: Instance, seed: int, worker: int, budget_s: float | None, m
             layout = elite.best()[1].copy()
         elif len(elite) and rng.random() < cfg.elite_rate or (res.episodes == 0 and len(elite)):
             if proposer is None or cfg.prior_elites == 1 or not proposer.critic_fits:
-                layout = elite.sample(rng)
+                layout = elite.sample(rng, cfg.elite_tournament)
             else:   # the critic picks among a few
                 options = [elite.sample(rng) for _ in range(cfg.prior_elites)]
                 layout = options[proposer.best_start(options)]

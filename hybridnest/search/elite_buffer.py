@@ -35,8 +35,10 @@ class EliteBuffer:
     def best(self) -> tuple[float, Layout] | None:
         return (self._entries[0][0], self._entries[0][2]) if self._entries else None
 
-    def sample(self, rng: np.random.Generator) -> Layout:
-        return self._entries[int(rng.integers(len(self._entries)))][2].copy()
+    def sample(self, rng: np.random.Generator, draws: int = 1) -> Layout:
+        """One entry drawn uniformly; of `draws` such draws, the best (tournament selection).
+        One draw takes the same random numbers as `rng.integers(len(self))`."""
+        return self._entries[int(rng.integers(len(self._entries), size=draws).min())][2].copy()
 
     def entries(self) -> list[tuple[float, Layout]]:
         return [(o, lay) for o, _, lay in self._entries]
