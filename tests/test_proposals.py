@@ -13,8 +13,9 @@ from hybridnest.search.config import SearchConfig
 from hybridnest.layout import bounding_box, layout_cost
 from hybridnest.construct import construct
 from hybridnest.forbidden import best_placement
-from hybridnest.layout import copy_boxes
+from hybridnest.layout import Layout, copy_boxes
 from hybridnest.verify import placement_problem
+from hybridnest.search.elite_buffer import EliteBuffer
 from hybridnest.search.proposals import RotationProposal, move_window, relocate, ruin_and_recreate
 
 from conftest import EXAMPLES
@@ -106,9 +107,6 @@ def test_final_phase_starts_every_episode_from_the_best(monkeypatch, final_share
 @settings(max_examples=30, deadline=None)
 @given(st.lists(st.floats(0.1, 0.9), min_size=1, max_size=12), st.integers(1, 5), st.integers(0, 2**32 - 1))
 def test_an_elite_tournament_takes_the_best_of_its_uniform_draws(occupancies, draws, seed):
-    from hybridnest.layout import Layout
-    from hybridnest.search.elite_buffer import EliteBuffer
-
     buffer = EliteBuffer(min_size=len(occupancies))
     for k, occ in enumerate(occupancies):   # distinct layouts (a copy at x = k)
         buffer.add(occ, Layout(np.zeros(1), np.array([[float(k), 0.0]])))
