@@ -11,7 +11,6 @@ column of a `hybridnest bench` CSV on the same kits (heuristic-only at the proto
 from __future__ import annotations
 
 import argparse
-import csv
 import time
 from collections import defaultdict
 from pathlib import Path
@@ -34,6 +33,7 @@ def teacher_occupancy(kit: Path, moves: int, seed: int) -> tuple[str, int, float
 def main() -> None:
     from joblib import Parallel, delayed
 
+    from hybridnest.bench import read_rows
     from hybridnest.search.teacher import SEARCH_TEACHER_MOVES
 
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
@@ -46,7 +46,7 @@ def main() -> None:
     opts = ap.parse_args()
     race: dict[str, list[float]] = defaultdict(list)
     budget = set()
-    for row in csv.DictReader(opts.bench.open()):
+    for row in read_rows(opts.bench):
         if row["solver"] == opts.solver and row["valid"] == "1":
             race[row["kit"]].append(float(row["occupancy"]))
             budget.add(f"{float(row['budget_s']):g} s x {row['workers']} workers")

@@ -11,7 +11,8 @@ class SearchConfig:
     elite_fraction: float = 0.001   # the seed: best 0.1 % of the layouts seen ...
     elite_min: int = 8              # ... but never fewer than this
     elite_rate: float = 0.3         # the seed: 30 % of episode starts resample the elite buffer
-    elite_tournament: int = 1       # ... each from the best of this many uniform draws (1: the seed's one draw)
+    elite_tournament: int = 1       # ... each from the best of this many uniform draws (1: the seed's one draw;
+                                    # where the critic picks, prior_elites, it picks among its own draws)
     final_share: float = 0.2        # the last part of the budget starts every episode from the best layout
     aspect_starts: float = 0.5      # share of constructive starts aimed at a box shape (construct.py) ...
     aspect_max: float = 2.0         # ... of aspect ratio drawn log-uniformly in [1, aspect_max]
