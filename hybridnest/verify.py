@@ -222,11 +222,13 @@ def layout_problems(inst: Instance, layout: Layout) -> list[str]:
     names = [f"{inst.items[k].id}#{n}" for k, n in _copy_numbers(inst)]
     out = []
     reach = inst.spacing
-    for i in range(len(boxes)):
-        for j in range(i + 1, len(boxes)):
-            if (boxes[i, 0] > boxes[j, 2] + reach or boxes[j, 0] > boxes[i, 2] + reach or
-                    boxes[i, 1] > boxes[j, 3] + reach or boxes[j, 1] > boxes[i, 3] + reach):
-                continue
+    for i in range(len(boxes) - 1):
+        # the later copies whose boxes come within the spacing of copy i's: one vector test per
+        # copy, not per pair (6400 copies: 0.3 s against 13 s, scripts/bench_verify.py)
+        rest = boxes[i + 1:]
+        near = ((rest[:, 0] <= boxes[i, 2] + reach) & (boxes[i, 0] <= rest[:, 2] + reach) &
+                (rest[:, 1] <= boxes[i, 3] + reach) & (boxes[i, 1] <= rest[:, 3] + reach))
+        for j in (i + 1 + np.flatnonzero(near)).tolist():
             why = pair_problem(rings[i], rings[j], inst.spacing, tol)
             if why:
                 out.append(f"{names[i]} and {names[j]}: {why}")

@@ -9,10 +9,15 @@ import time
 
 import numpy as np
 import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
 from hybridnest import load_instance, load_solution, solve
-from hybridnest.layout import Layout
+from hybridnest.constants import VERIFY_TOLERANCE
+from hybridnest.instance import instance_from_dict
+from hybridnest.layout import Layout, placed_rings
 from hybridnest.solution import make_solution
+from hybridnest.verify import layout_problems, pair_problem
 
 from conftest import EXAMPLES
 
@@ -72,10 +77,25 @@ def test_verify_flags_overlap_and_misreport(small_kit, tmp_path):
     assert r.returncode == 1 and "placements, needs" in r.stdout
 
 
+@settings(max_examples=40, deadline=None)
+@given(st.lists(st.tuples(st.floats(0, 60), st.floats(0, 60), st.sampled_from([0.0, 30.0, 90.0])), min_size=2,
+                max_size=12), st.sampled_from([0.0, 1.5]))
+def test_the_verifier_reports_every_pair_the_exact_test_flags(poses, spacing):
+    """The box prefilter of `layout_problems` drops no pair: its lines are those of the exact
+    test on every pair, in the same order."""
+    inst = instance_from_dict({"spacing": spacing, "items": [
+        {"id": "l", "outline": [[0, 0], [20, 0], [20, 6], [6, 6], [6, 20], [0, 20]], "quantity": len(poses)}]})
+    layout = Layout(np.array([r for _, _, r in poses]), np.array([(x, y) for x, y, _ in poses]))
+    rings = [placed_rings(inst, layout, c) for c in range(len(poses))]
+    tol = VERIFY_TOLERANCE * inst.length_scale
+    every_pair = [f"l#{i + 1} and l#{j + 1}: {why}" for i in range(len(poses)) for j in range(i + 1, len(poses))
+                  if (why := pair_problem(rings[i], rings[j], spacing, tol))]
+    assert layout_problems(inst, layout) == every_pair
+
+
 def test_spacing_is_kept():
     inst = load_instance(EXAMPLES / "quantities-spacing.json")
     sol = solve(inst, moves=40, workers=1)
-    from hybridnest.layout import placed_rings
     import shapely
     polys = [shapely.Polygon(placed_rings(inst, sol.layout, c)[0]) for c in range(len(inst.copies))]
     gaps = [polys[i].distance(polys[j]) for i in range(len(polys)) for j in range(i)]
