@@ -193,6 +193,14 @@ def pair_problem(a: list[np.ndarray], b: list[np.ndarray], spacing: float, tol: 
     return None
 
 
+def _boxes_near(boxes: np.ndarray, box: np.ndarray, reach: float) -> np.ndarray:
+    """Which of `boxes` ([x0, y0, x1, y1] rows) come within `reach` of `box`: the only copies
+    whose outlines can overlap or breach the spacing, so the only pairs the exact test reads."""
+    (x0, y0), (x1, y1) = box[:2] - reach, box[2:] + reach
+    # column by column: 5-10x faster than .all(axis=1) over the two-column views (scripts/bench_verify.py)
+    return (boxes[:, 0] <= x1) & (boxes[:, 1] <= y1) & (boxes[:, 2] >= x0) & (boxes[:, 3] >= y0)
+
+
 def placement_problem(inst: Instance, layout: Layout, c: int, rot: float, t: np.ndarray,
                       present: np.ndarray | None = None) -> str | None:
     """What is wrong with copy c placed at (rot, t) against the other copies of `layout` that
@@ -200,9 +208,8 @@ def placement_problem(inst: Instance, layout: Layout, c: int, rot: float, t: np.
     copies, items = inst.copies, inst.items
     tol = VERIFY_TOLERANCE * inst.length_scale
     moving = [rotate(r, rot) + t for r in items[copies[c]].rings]
-    lo, hi = moving[0].min(axis=0) - inst.spacing, moving[0].max(axis=0) + inst.spacing
     boxes = copy_boxes(inst, layout)   # from memoized turned boxes: only copies near c turn their rings
-    near = (boxes[:, :2] <= hi).all(axis=1) & (boxes[:, 2:] >= lo).all(axis=1)
+    near = _boxes_near(boxes, np.concatenate([moving[0].min(axis=0), moving[0].max(axis=0)]), inst.spacing)
     near[c] = False
     if present is not None:
         near &= present
@@ -221,13 +228,10 @@ def layout_problems(inst: Instance, layout: Layout) -> list[str]:
     rings = [placed_rings(inst, layout, c) for c in range(len(boxes))]
     names = [f"{inst.items[k].id}#{n}" for k, n in _copy_numbers(inst)]
     out = []
-    reach = inst.spacing
     for i in range(len(boxes) - 1):
-        # the later copies whose boxes come within the spacing of copy i's: one vector test per
-        # copy, not per pair (6400 copies: 0.3 s against 13 s, scripts/bench_verify.py)
-        rest = boxes[i + 1:]
-        near = ((rest[:, 0] <= boxes[i, 2] + reach) & (boxes[i, 0] <= rest[:, 2] + reach) &
-                (rest[:, 1] <= boxes[i, 3] + reach) & (boxes[i, 1] <= rest[:, 3] + reach))
+        # the later copies near copy i: one vector test per copy, not per pair (6400 copies:
+        # 0.3 s against 13 s, scripts/bench_verify.py)
+        near = _boxes_near(boxes[i + 1:], boxes[i], inst.spacing)
         for j in (i + 1 + np.flatnonzero(near)).tolist():
             why = pair_problem(rings[i], rings[j], inst.spacing, tol)
             if why:
