@@ -353,13 +353,16 @@ def lattice_layout(inst: Instance, cells: Sequence[Sequence[Cell]]) -> Layout | 
     gap = _gap(inst)
     room_w = inst.panel.room(inst.margin)[0]
     items = sorted((k for k, it in enumerate(inst.items) if it.quantity), key=lambda k: -inst.items[k].area)
-    shaped: dict[tuple[int, int], tuple[list, np.ndarray]] = {}
+    shaped: dict[tuple[int, int], tuple[list, np.ndarray, np.ndarray]] = {}
 
-    def shapes(k: int, count: int) -> tuple[list, np.ndarray]:
-        """Item k's block shapes for `count` copies and their sizes."""
+    def shapes(k: int, count: int) -> tuple[list, np.ndarray, np.ndarray]:
+        """Item k's block shapes for `count` copies, their sizes and the index of each one's cell
+        in cells[k]."""
         if (k, count) not in shaped:
-            options = [s for cell in cells[k] for s in _shapes(cell, count)]
-            shaped[k, count] = options, np.array([box[2:] - box[:2] for _, _, box in options])
+            per_cell = [_shapes(cell, count) for cell in cells[k]]
+            options = [s for own in per_cell for s in own]
+            shaped[k, count] = (options, np.array([box[2:] - box[:2] for _, _, box in options]),
+                                np.repeat(np.arange(len(per_cell)), [len(own) for own in per_cell]))
         return shaped[k, count]
 
     # each item's lattice area per copy in its densest cell: what a filler copy saves
@@ -377,13 +380,13 @@ def lattice_layout(inst: Instance, cells: Sequence[Sequence[Cell]]) -> Layout | 
         for k in items:
             if not left[k]:
                 continue
-            options, size = shapes(k, left[k])
+            options, size, of_cell = shapes(k, left[k])
             fits = size[:, 0] <= width * (1 + 1e-12)
             if fits.any():   # least shelf area, less the lattice area its fillers take off other blocks
                 area = np.where(fits, width * size[:, 1], np.inf)
-                area -= [sum(n * spread[f] for (f, _, _), n in zip(cell.fillers, _fills(cell, left[k], left)))
-                         for cell, _, _ in options]
-                pick = int(np.argmin(area))
+                taken = [sum(n * spread[f] for (f, _, _), n in zip(cell.fillers, _fills(cell, left[k], left)))
+                         for cell in cells[k]]   # one per cell, not per shape: thousands at 10^5 copies
+                pick = int(np.argmin(area - np.asarray(taken)[of_cell]))
             else:
                 pick = int(np.argmin(size[:, 0]))
             cell, cols, box = options[pick]

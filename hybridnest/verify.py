@@ -193,6 +193,43 @@ def pair_problem(a: list[np.ndarray], b: list[np.ndarray], spacing: float, tol: 
     return None
 
 
+@numba.njit(cache=True)
+def _sweep_pairs(boxes, reach, axis):
+    """The pairs (i < j) of `boxes` that come within `reach` of each other, found by sorting
+    them along `axis` and sweeping: each box meets only those that start before it ends."""
+    n = boxes.shape[0]
+    other = 1 - axis
+    order = np.argsort(boxes[:, axis])
+    out = np.empty((max(4 * n, 16), 2), dtype=np.int64)
+    m = 0
+    for a in range(n):
+        i = order[a]
+        end = boxes[i, 2 + axis] + reach
+        for b in range(a + 1, n):
+            j = order[b]
+            if boxes[j, axis] > end:
+                break
+            if boxes[j, other] <= boxes[i, 2 + other] + reach and boxes[i, other] <= boxes[j, 2 + other] + reach:
+                if m == out.shape[0]:
+                    grown = np.empty((2 * m, 2), dtype=np.int64)
+                    grown[:m] = out
+                    out = grown
+                out[m, 0], out[m, 1] = min(i, j), max(i, j)
+                m += 1
+    return out[:m]
+
+
+def box_pairs(boxes: np.ndarray, reach: float) -> np.ndarray:
+    """(P, 2) pairs i < j, in increasing order, of the boxes ([x0, y0, x1, y1] rows) that come
+    within `reach` of each other: the only pairs of copies whose outlines can meet. A sweep
+    along the layout's longer side, so its cost follows the number of neighbours, not n^2."""
+    if len(boxes) < 2:
+        return np.empty((0, 2), dtype=np.int64)
+    extent = boxes[:, 2:].max(axis=0) - boxes[:, :2].min(axis=0)
+    pairs = _sweep_pairs(np.ascontiguousarray(boxes, dtype=float), float(reach), int(extent[1] > extent[0]))
+    return pairs[np.lexsort((pairs[:, 1], pairs[:, 0]))]
+
+
 def _boxes_near(boxes: np.ndarray, box: np.ndarray, reach: float) -> np.ndarray:
     """Which of `boxes` ([x0, y0, x1, y1] rows) come within `reach` of `box`: the only copies
     whose outlines can overlap or breach the spacing, so the only pairs the exact test reads."""
@@ -228,14 +265,10 @@ def layout_problems(inst: Instance, layout: Layout) -> list[str]:
     rings = [placed_rings(inst, layout, c) for c in range(len(boxes))]
     names = [f"{inst.items[k].id}#{n}" for k, n in _copy_numbers(inst)]
     out = []
-    for i in range(len(boxes) - 1):
-        # the later copies near copy i: one vector test per copy, not per pair (6400 copies:
-        # 0.3 s against 13 s, scripts/bench_verify.py)
-        near = _boxes_near(boxes[i + 1:], boxes[i], inst.spacing)
-        for j in (i + 1 + np.flatnonzero(near)).tolist():
-            why = pair_problem(rings[i], rings[j], inst.spacing, tol)
-            if why:
-                out.append(f"{names[i]} and {names[j]}: {why}")
+    for i, j in box_pairs(boxes, inst.spacing).tolist():
+        why = pair_problem(rings[i], rings[j], inst.spacing, tol)
+        if why:
+            out.append(f"{names[i]} and {names[j]}: {why}")
     if inst.panel.bounded:
         w = float(boxes[:, 2].max() - boxes[:, 0].min())
         h = float(boxes[:, 3].max() - boxes[:, 1].min())

@@ -6,11 +6,14 @@ against its reference, the budget: the target is at most B + 0.5 s for B >= 5 s,
 The kits: two shipped examples and a kit of dense outlines (flattened curves, 2,500-3,000
 vertices each, written here). Runs go one at a time.
 
+`--copies N,...` times instead panel orders of N copies of one 50 x 30 board at 2 mm spacing
+(written here): thousands of copies, beyond the orders tier, where the budget must still hold.
+
 `--first-run` measures a fresh install's first solve against a second, warm one: it deletes the
 kernels' numba cache, runs `hybridnest solve examples/pcb4.json --budget 30s` twice and prints
 both occupancies, their wall times and the first run's progress lines (target: within 1 pp).
 
-    python scripts/bench_budget.py [--budgets 2,5,10] [--workers N] [--first-run]
+    python scripts/bench_budget.py [--budgets 2,5,10] [--workers N] [--copies N,...] [--first-run]
 """
 
 from __future__ import annotations
@@ -41,6 +44,13 @@ def dense_kit(path: Path) -> Path:
     return path
 
 
+def board_order(path: Path, copies: int) -> Path:
+    """`copies` copies of one 50 x 30 board, 2 mm apart."""
+    path.write_text(json.dumps({"name": f"board{copies}", "units": "mm", "spacing": 2.0, "items": [
+        {"id": "board", "outline": [[0, 0], [50, 0], [50, 30], [0, 30]], "quantity": copies}]}))
+    return path
+
+
 def timed_solve(kit: Path, budget: str, workers: int | None, out: Path) -> tuple[float, float, str]:
     """(wall seconds, occupancy, stderr) of one `hybridnest solve` process."""
     cmd = [sys.executable, "-m", "hybridnest", "solve", str(kit), "--budget", budget, "--out", str(out)]
@@ -63,9 +73,10 @@ def clear_kernel_cache() -> int:
     return len(files)
 
 
-def budget_table(budgets: list[float], workers: int | None, folder: Path) -> None:
-    kits = [ROOT / "examples" / "pcb4.json", ROOT / "examples" / "pcb8.json", dense_kit(folder / "dense.json")]
-    timed_solve(kits[0], "1", workers, folder / "warm.json")   # a warm kernel cache for every row
+def budget_table(budgets: list[float], workers: int | None, folder: Path, copies: list[int]) -> None:
+    kits = [board_order(folder / f"board{n}.json", n) for n in copies] or \
+        [ROOT / "examples" / "pcb4.json", ROOT / "examples" / "pcb8.json", dense_kit(folder / "dense.json")]
+    timed_solve(ROOT / "examples" / "pcb4.json", "1", workers, folder / "warm.json")   # a warm kernel cache for every row
     print("| kit | budget | wall (process start to exit) | over budget | target | occupancy |")
     print("|---|---:|---:|---:|---:|---:|")
     worst = -math.inf
@@ -93,13 +104,15 @@ def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--budgets", default="2,5,10", help="comma-separated seconds")
     ap.add_argument("--workers", type=int, default=None, help="default: the command's own default")
+    ap.add_argument("--copies", default="", help="comma-separated copy counts of one board instead of the kits")
     ap.add_argument("--first-run", action="store_true", help="a cold first solve against a warm one")
     opts = ap.parse_args()
     with tempfile.TemporaryDirectory() as d:
         if opts.first_run:
             first_run(opts.workers, Path(d))
         else:
-            budget_table([float(b) for b in opts.budgets.split(",")], opts.workers, Path(d))
+            budget_table([float(b) for b in opts.budgets.split(",")], opts.workers, Path(d),
+                         [int(n) for n in opts.copies.split(",") if n])
 
 
 if __name__ == "__main__":

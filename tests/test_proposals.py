@@ -104,6 +104,24 @@ def test_final_phase_starts_every_episode_from_the_best(monkeypatch, final_share
     assert res.occupancy >= inst.total_area / layout_cost(inst, warm) * (1 - 1e-12)
 
 
+@pytest.mark.parametrize("stop_at", [1, 3, 20])
+def test_a_worker_told_to_stop_stops_for_good(stop_at):
+    """A stop is final, also where the next poll would say go on (a construction cut short by
+    the deadline once handed the loop an episode of None)."""
+    import hybridnest.search.driver as driver
+
+    polls = []
+
+    def should_stop() -> bool:   # only the stop_at-th poll says stop (and, lest a regression hang, the 200th)
+        polls.append(1)
+        return len(polls) in (stop_at, 200)
+
+    inst = load_instance(EXAMPLES / "pcb4.json")
+    res = driver.run_worker(inst, 0, 0, None, None, SearchConfig(), hooks=driver.Hooks(should_stop=should_stop))
+    assert len(polls) == stop_at
+    assert res.layout is not None and layout_problems(inst, res.layout) == []
+
+
 @settings(max_examples=30, deadline=None)
 @given(st.lists(st.floats(0.1, 0.9), min_size=1, max_size=12), st.integers(1, 5), st.integers(0, 2**32 - 1))
 def test_an_elite_tournament_takes_the_best_of_its_uniform_draws(occupancies, draws, seed):

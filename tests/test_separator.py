@@ -2,6 +2,7 @@
 returns valid, strictly smaller layouts."""
 
 import numpy as np
+import pytest
 import shapely
 from hypothesis import given, settings
 from hypothesis import strategies as st
@@ -13,7 +14,8 @@ from hybridnest.nfp_cache import NFPCache
 from hybridnest.verify import layout_problems
 from hybridnest.search.config import SearchConfig
 from hybridnest.search.proposals import RotationProposal
-from hybridnest.search.separator import Overlaps, compress, separate, shrinkable_axes, swap_large
+from hybridnest.search.pair_table import PairTable
+from hybridnest.search.separator import Overlaps, compress, least_overlap, separate, shrinkable_axes, swap_large
 
 from conftest import EXAMPLES, star
 
@@ -129,11 +131,21 @@ def test_overlaps_read_only_pairs_whose_boxes_meet_and_match_every_pair():
     piled = feasible.copy()
     piled.translation = feasible.translation * 0.6
     ov = Overlaps(inst, cache, piled)
-    full = np.zeros_like(ov.loss)
-    for c in range(len(inst.copies)):
-        full[c] = ov.losses(ov.target(c, float(piled.rotation[c])), piled.translation[c][None], c)[0]
+    n = len(inst.copies)
+    full = np.zeros((n, n))
+    for c in range(n):
+        *_, cols = target = ov.target(c, float(piled.rotation[c]))
+        full[c, cols] = ov.losses(target, piled.translation[c][None], c)[0]
     assert ov.total() > 0
-    np.testing.assert_allclose(ov.loss, np.maximum(full, full.T), rtol=1e-9, atol=1e-12)
+    np.testing.assert_allclose(ov.loss.dense(), np.maximum(full, full.T), rtol=1e-9, atol=1e-12)
+    assert abs(ov.total() - np.triu(full, 1).sum()) <= 1e-9 * ov.total()
+
+
+def random_weights(ov: Overlaps, rng: np.random.Generator, spread: float) -> None:
+    n = len(ov.inst.copies)
+    for a in range(n):
+        for b in range(a + 1, n):
+            ov.weight[a, b] = 1.0 + rng.random() * spread
 
 
 def test_pose_search_kernel_scores_the_pose_it_returns_and_stays_in_the_box():
@@ -145,14 +157,14 @@ def test_pose_search_kernel_scores_the_pose_it_returns_and_stays_in_the_box():
     piled = feasible.copy()
     piled.translation = feasible.translation * 0.6 + 0.4 * (box[:2] + box[2:]) / 2
     ov = Overlaps(inst, cache, piled)
-    ov.weight = 1.0 + rng.random(ov.weight.shape) * 3
+    random_weights(ov, rng, 3)
     for c in range(len(inst.copies)):
         rot = float(piled.rotation[c])
-        e, t, row = _best_pose(ov, c, rot, box, rng)
+        e, t, cols, row = _best_pose(ov, c, rot, box, rng)
         span = _translation_range(inst, c, rot, box)
         assert (t >= span[:2] - 1e-12).all() and (t <= span[2:] + 1e-12).all()
-        assert abs(e - row @ ov.weight[c]) <= 1e-9 * max(1.0, e)
-        here = ov.losses(ov.target(c, rot), piled.translation[c][None], c)[0] @ ov.weight[c]
+        assert abs(e - row @ ov.weight.row(c, cols)) <= 1e-9 * max(1.0, e)
+        here = ov.losses(ov.target(c, rot), piled.translation[c][None], c)[0] @ ov.weight.row(c, cols)
         assert e <= here + 1e-9   # never worse than staying (the current pose is a sample)
 
 
@@ -167,7 +179,7 @@ def test_pose_grid_reads_every_polygon_that_overlaps_a_pose():
     piled = feasible.copy()
     piled.translation = feasible.translation * 0.7
     ov = Overlaps(inst, cache, piled)
-    ov.weight = 1.0 + rng.random(ov.weight.shape)
+    random_weights(ov, rng, 1)
     box = bounding_box(inst, piled)
     for c in (0, 45):
         rot = float(piled.rotation[c])
@@ -177,8 +189,47 @@ def test_pose_grid_reads_every_polygon_that_overlaps_a_pose():
         origin = grid[0]
         pts = np.vstack([lo + rng.random((300, 2)) * (hi - lo),
                          lo + np.floor(rng.random((50, 2)) * 5) * origin[2]])   # cell corners
-        want = ov.losses(ov.target(c, rot), pts, c) @ ov.weight[c]
-        got = [_energy(x, y, grid, *packed, ov.weight[c, cols] * ov.scale[c, cols], ov.eps[c, cols],
-                       ov.touching, np.inf) for x, y in pts]
+        want = ov.losses(ov.target(c, rot), pts, c) @ ov.weight.row(c, cols)
+        scale, eps = ov.shape(c, cols)
+        got = [_energy(x, y, grid, *packed, ov.weight.row(c, cols) * scale, eps, ov.touching, np.inf) for x, y in pts]
         assert (want > 0).sum() > 20
         np.testing.assert_allclose(got, want, rtol=1e-9, atol=1e-12)
+
+
+@settings(max_examples=40, deadline=None)
+@given(st.integers(2, 9), st.sampled_from([0.0, 1.0]), st.lists(
+    st.tuples(st.integers(0, 8), st.lists(st.tuples(st.integers(0, 8), st.sampled_from([0.0, 1.0, 2.5])),
+                                          max_size=5)), max_size=12))
+def test_pair_table_reads_as_the_symmetric_matrix_it_stands_for(n, default, writes):
+    """Writes of single pairs and of whole rows, read back by pair, by row and as totals,
+    against a dense symmetric matrix."""
+    table, dense = PairTable(n, default), np.full((n, n), default)
+    for step, (c, row) in enumerate(writes):
+        c = c % n
+        entries = {d % n: v for d, v in row if d % n != c}
+        if step % 2:   # one pair at a time
+            for d, v in entries.items():
+                table[c, d] = dense[c, d] = dense[d, c] = v
+        else:          # a whole row
+            cols = np.array(sorted(entries), dtype=np.int64)
+            table.set_row(c, cols, np.array([entries[d] for d in cols.tolist()]))
+            dense[c, :] = dense[:, c] = default
+            dense[c, cols] = dense[cols, c] = [entries[d] for d in cols.tolist()]
+        np.fill_diagonal(dense, default)
+        assert np.array_equal(table.dense(), dense)
+        assert table.copy().dense().tolist() == dense.tolist()
+        others = np.delete(np.arange(n), c)
+        assert np.array_equal(table.row(c, others), dense[c, others])
+        assert np.array_equal(table.row(c, others[::-1]), dense[c, others[::-1]])
+        if default == 0:   # a total of the stored values: the separator's losses
+            assert table.total() == pytest.approx(np.triu(dense, 1).sum(), abs=1e-12)
+        assert table.held().tolist() == [a for a in range(n) if (np.delete(dense[a], a) != default).any()]
+
+
+def test_a_stop_while_reading_the_overlaps_ends_the_separation():
+    inst, cache, rotations, rng, feasible = constructed(EXAMPLES / "pcb8.json", 3)
+    box = bounding_box(inst, feasible)
+    piled = feasible.copy()
+    piled.translation = feasible.translation * 0.7 + 0.3 * (box[:2] + box[2:]) / 2
+    assert least_overlap(inst, cache, rotations, piled, box, rng, lambda: True) == (None, np.inf, 0)
+    assert separate(inst, cache, rotations, piled, box, rng, lambda: True) == (None, 0)

@@ -17,7 +17,7 @@ from hybridnest.constants import VERIFY_TOLERANCE
 from hybridnest.instance import instance_from_dict
 from hybridnest.layout import Layout, placed_rings
 from hybridnest.solution import make_solution
-from hybridnest.verify import layout_problems, pair_problem
+from hybridnest.verify import _boxes_near, box_pairs, layout_problems, pair_problem
 
 from conftest import EXAMPLES
 
@@ -91,6 +91,17 @@ def test_the_verifier_reports_every_pair_the_exact_test_flags(poses, spacing):
     every_pair = [f"l#{i + 1} and l#{j + 1}: {why}" for i in range(len(poses)) for j in range(i + 1, len(poses))
                   if (why := pair_problem(rings[i], rings[j], spacing, tol))]
     assert layout_problems(inst, layout) == every_pair
+
+
+@settings(max_examples=60, deadline=None)
+@given(st.lists(st.tuples(st.floats(-50, 50), st.floats(-50, 50), st.floats(0, 30), st.floats(0, 30)),
+                max_size=40), st.sampled_from([0.0, 2.0]))
+def test_box_pairs_are_every_pair_of_boxes_within_reach(corners, reach):
+    """The sweep finds exactly the pairs the all-pairs box test finds, in increasing order."""
+    boxes = np.array([(x, y, x + w, y + h) for x, y, w, h in corners]).reshape(-1, 4)
+    want = [(i, j) for i in range(len(boxes)) for j in range(i + 1, len(boxes))
+            if _boxes_near(boxes[j:j + 1], boxes[i], reach)[0]]
+    assert [tuple(p) for p in box_pairs(boxes, reach).tolist()] == want
 
 
 def test_spacing_is_kept():

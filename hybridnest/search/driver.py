@@ -114,20 +114,22 @@ def run_worker(inst: Instance, seed: int, worker: int, budget_s: float | None, m
         res.occupancy, res.layout = total / layout_cost(inst, warm), warm.copy()
     next_tick = t0   # the first tick follows the first move: progress and anytime file at once
 
-    checked = {"at": None, "step_s": 0.0}   # running mean of the time between two budget checks
+    # running mean of the time between two budget checks; once out, out for good (quick checks
+    # in a row shrink the mean, and a stopped step must not be followed by another)
+    checked = {"at": None, "step_s": 0.0, "out": False}
 
     def out_of_budget() -> bool:
         """Out of moves or stopped; or out of time, where the next step (about the running mean
         of the last ones) and the hooks' reserve would end past the deadline."""
-        if moves is not None and res.moves >= moves:
+        if checked["out"] or moves is not None and res.moves >= moves:
             return True
         now = time.perf_counter()
         if checked["at"] is not None:
             checked["step_s"] += STEP_WEIGHT * (now - checked["at"] - checked["step_s"])
         checked["at"] = now
-        if deadline is not None and now + checked["step_s"] + hooks.reserve_s() >= deadline:
-            return True
-        return hooks.should_stop()
+        checked["out"] = deadline is not None and now + checked["step_s"] + hooks.reserve_s() >= deadline \
+            or hooks.should_stop()
+        return checked["out"]
 
     def final_progress() -> float | None:
         """How far into the last `final_share` of the budget (of the moves in a fixed-move run)

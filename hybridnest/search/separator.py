@@ -12,6 +12,9 @@ inside: the shortest translation that separates them, exact, and free with the N
 loss is that depth shaped as sparrow shapes its overlap proxy (LOSS_EPS). The pose search runs
 in numba kernels (`_search_pose`) on NFPs packed once per moving item and rotation, each pose
 reading only the NFPs whose boxes hold it (`_grid`), so its cost follows the copy's neighbourhood.
+Losses and weights are held only for the pairs that have them (`PairTable`), and the first
+losses are read only for pairs whose boxes meet (`box_pairs`): the set-up follows the overlaps,
+not n^2 (12,800 copies took 30 s and 2.6 GB with dense matrices).
 A share of the compressions can also swap two large copies first (sparrow's disruption of its
 exploration phase; `SearchConfig.compress_swap`, off by default: it lost on P8 at 0.3).
 """
@@ -28,8 +31,9 @@ from hybridnest.constants import COLLISION_MARGIN
 from hybridnest.instance import Instance
 from hybridnest.layout import Layout, copy_boxes, layout_cost, rotated_box
 from hybridnest.nfp_cache import NFPCache
-from hybridnest.verify import _point_segment_d2, layout_problems
+from hybridnest.verify import _point_segment_d2, box_pairs, layout_problems
 
+from .pair_table import PairTable
 from .proposals import RotationProposal
 
 # sparrow's table of parameters (explore phase): K_x strikes of N_x rounds without progress,
@@ -220,24 +224,22 @@ def _search_pose(samples, lo, hi, side, edges, first, group, shift, boxes, weigh
     return e_best, x, y
 
 
-def _loss_shape(inst: Instance) -> tuple[np.ndarray, np.ndarray]:
-    """(scale, eps), (n, n) over copies: a pair's loss is sqrt(depth^2 + eps^2) x scale (LOSS_EPS)."""
-    hull, diam = np.sqrt(inst.item_hull_areas), inst.item_diameters
-    copies = inst.copies_array
-    scale, eps = np.sqrt(np.outer(hull, hull)), LOSS_EPS * np.maximum.outer(diam, diam)
-    return scale[copies][:, copies], eps[copies][:, copies]
+class _Stopped(Exception):
+    """The search was told to stop while it read a layout's overlaps."""
 
 
 class Overlaps:
     """Pair losses of a (possibly overlapping) layout (penetration depths shaped as LOSS_EPS
-    says), and the weighted loss of candidate poses of one copy against all others.
+    says) and their GLS weights, both held for the pairs that have them only (`PairTable`), and
+    the weighted loss of candidate poses of one copy against all others.
 
     The no-fit polygons a pose search reads are packed once per (item, rotation) of the moving
     copy, against every (item, rotation) the layout has held (`keys`); a copy's group in that
     pack is the key of its own item and rotation (`copy_key`), so a search only gathers the
     others' keys and translations."""
 
-    def __init__(self, inst: Instance, cache: NFPCache, layout: Layout):
+    def __init__(self, inst: Instance, cache: NFPCache, layout: Layout,
+                 should_stop: Callable[[], bool] = lambda: False):
         self.inst, self.cache = inst, cache
         # depths within the collision margin leave the true outlines apart: touching, not overlap
         self.touching = COLLISION_MARGIN * inst.length_scale
@@ -247,25 +249,26 @@ class Overlaps:
         self.packs: dict[tuple[int, float], tuple] = {}
         self.restore(layout, None)
         n = len(inst.copies)
-        self.weight = np.ones((n, n))
-        self.scale, self.eps = _loss_shape(inst)
-        # only pairs whose NFP can hold the copy's reference point can overlap; each pair once
+        self.weight = PairTable(n, 1.0)
+        # a pair's loss is sqrt(depth^2 + eps^2) x scale (LOSS_EPS, `shape`): per copy its sqrt(hull) and eps
+        self.root_hull = np.sqrt(inst.item_hull_areas)[inst.copies_array]
+        self.eps_of = LOSS_EPS * inst.item_diameters[inst.copies_array]
+        # only pairs whose boxes meet (grown by both collision pads) can overlap; each pair once
         # (losses are symmetric: NFP(B, A) = -NFP(A, B))
-        boxes, copies = copy_boxes(inst, layout), inst.copies_array
-        for c in range(n - 1):
+        pairs = box_pairs(copy_boxes(inst, layout), 2 * float(cache.pad.max()))
+        starts = np.flatnonzero(np.diff(pairs[:, 0], prepend=-1))
+        for c, cols in zip(pairs[starts, 0].tolist(), np.split(pairs[:, 1], starts[1:])):
+            if should_stop():
+                raise _Stopped
             rot, here = float(layout.rotation[c]), layout.translation[c]
-            cols = np.arange(c + 1, n)
-            cols = cols[cache.may_reach(boxes[cols], copies[cols], rotated_box(inst, int(copies[c]), rot),
-                                        int(copies[c]), np.tile(here, 2))]
-            if len(cols):
-                self.loss[c, cols] = self.losses(self.target(c, rot, cols), here[None], c)[0, cols]
-        self.loss = np.maximum(self.loss, self.loss.T)
+            for d, v in zip(cols.tolist(), self.losses(self.target(c, rot, cols), here[None], c)[0].tolist()):
+                if v > 0:
+                    self.loss[c, d] = v
 
-    def restore(self, layout: Layout, loss: np.ndarray | None) -> None:
-        """Take `layout` (and its pair losses; None: zeros, to be filled)."""
-        n = len(self.inst.copies)
+    def restore(self, layout: Layout, loss: PairTable | None) -> None:
+        """Take `layout` (and its pair losses; None: none yet, to be filled)."""
         self.layout = layout
-        self.loss = np.zeros((n, n)) if loss is None else loss
+        self.loss = PairTable(len(self.inst.copies)) if loss is None else loss
         self.copy_key = np.array([self._key(int(k), float(r)) for k, r in zip(self.inst.copies, layout.rotation)],
                                  dtype=np.int64)
 
@@ -291,35 +294,49 @@ class Overlaps:
         return edges, first, self.copy_key[cols], self.layout.translation[cols], boxes, cols
 
     def depths(self, target: tuple | None, points: np.ndarray) -> np.ndarray:
-        """(m, n) penetration depths of the target's copy at `points` into the target's copies
-        (0 elsewhere and within touching)."""
-        out = np.zeros((len(points), len(self.inst.copies)))
-        if target is not None:
-            *packed, cols = target
-            out[:, cols] = _depths(np.ascontiguousarray(points, dtype=float), *packed)
+        """(m, len(cols)) penetration depths of the target's copy at `points` into the target's
+        copies `cols` (0 within touching)."""
+        if target is None:
+            return np.zeros((len(points), 0))
+        out = _depths(np.ascontiguousarray(points, dtype=float), *target[:-1])
         return np.where(out > self.touching, out, 0.0)
 
-    def losses(self, target: tuple | None, points: np.ndarray, c: int) -> np.ndarray:
-        """(m, n) pair losses (LOSS_EPS) of copy c, the target's, at `points`."""
+    def shape(self, c: int, cols: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """(scale, eps) of copy c's pairs with `cols`: a loss is sqrt(depth^2 + eps^2) x scale."""
+        return np.sqrt(self.root_hull[c] * self.root_hull[cols]), np.maximum(self.eps_of[c], self.eps_of[cols])
+
+    def losses(self, target: tuple | None, points: np.ndarray, c: int,
+               shape: tuple[np.ndarray, np.ndarray] | None = None) -> np.ndarray:
+        """(m, len(cols)) pair losses (LOSS_EPS) of copy c, the target's, at `points` (`shape`:
+        its pairs' `shape`, where the caller has it)."""
         d = self.depths(target, points)
-        return np.where(d > 0, np.sqrt(d ** 2 + self.eps[c] ** 2) * self.scale[c], 0.0)
+        if target is None:
+            return d
+        scale, eps = shape or self.shape(c, target[-1])
+        return np.where(d > 0, np.sqrt(d ** 2 + eps ** 2) * scale, 0.0)
 
     def total(self) -> float:
-        return float(np.triu(self.loss, 1).sum())
+        return self.loss.total()
 
     def colliding(self) -> np.ndarray:
-        return np.flatnonzero((self.loss > 0).any(axis=1))
+        return self.loss.held()
 
-    def place(self, c: int, rot: float, t: np.ndarray, loss_row: np.ndarray) -> None:
+    def place(self, c: int, rot: float, t: np.ndarray, cols: np.ndarray, losses: np.ndarray) -> None:
+        """Copy c to (rot, t), where its pair losses against `cols` are `losses` (0 against the rest)."""
         self.layout.rotation[c], self.layout.translation[c] = rot, t
         self.copy_key[c] = self._key(int(self.inst.copies[c]), rot)
-        self.loss[c], self.loss[:, c] = loss_row, loss_row
+        self.loss.set_row(c, cols, losses)
 
     def reweigh(self) -> None:
-        worst = self.loss.max()
+        """sparrow's Algorithm 8: colliding pairs' weights grow with their share of the worst
+        loss, the others' decay towards 1."""
+        worst = max((v for _, _, v in self.loss.pairs()), default=0.0)
         low, high = WEIGHT_GROWTH
-        growth = low + (high - low) * self.loss / max(worst, 1e-300)
-        self.weight = np.where(self.loss > 0, self.weight * growth, np.maximum(1.0, self.weight * WEIGHT_DECAY))
+        for a, b, w in list(self.weight.pairs()):
+            if not self.loss[a, b]:
+                self.weight[a, b] = max(1.0, w * WEIGHT_DECAY)
+        for a, b, v in self.loss.pairs():
+            self.weight[a, b] = self.weight[a, b] * (low + (high - low) * v / max(worst, 1e-300))
 
 
 def _translation_range(inst: Instance, c: int, rot: float, box: np.ndarray) -> np.ndarray | None:
@@ -333,7 +350,7 @@ def _translation_range(inst: Instance, c: int, rot: float, box: np.ndarray) -> n
 
 
 def _best_pose(ov: Overlaps, c: int, rot: float, box: np.ndarray, rng: np.random.Generator):
-    """(weighted loss, translation, loss row) of the best pose of copy c at rotation `rot`
+    """(weighted loss, translation, the other copies, their pair losses) of the best pose of copy c at rotation `rot`
     inside `box` (sparrow's Algorithm 6, `_search_pose`): uniform samples in the box and focused
     ones with the reference point anywhere in the copy's own box around where it is."""
     span = _translation_range(ov.inst, c, rot, box)
@@ -348,12 +365,13 @@ def _best_pose(ov: Overlaps, c: int, rot: float, box: np.ndarray, rng: np.random
                          np.clip(here + (rng.random((FOCUS_SAMPLES, 2)) - 0.5) * extent, lo, hi)])
     target = ov.target(c, rot)
     if target is None:
-        return 0.0, here.copy(), np.zeros(len(ov.inst.copies))
+        return 0.0, here.copy(), np.empty(0, dtype=np.int64), np.empty(0)
     *packed, cols = target
-    e, x, y = _search_pose(samples, lo, hi, float(extent.min()), *packed, ov.weight[c, cols] * ov.scale[c, cols],
-                           ov.eps[c, cols], ov.touching)
+    scale, eps = shape = ov.shape(c, cols)
+    e, x, y = _search_pose(samples, lo, hi, float(extent.min()), *packed, ov.weight.row(c, cols) * scale, eps,
+                           ov.touching)
     t = np.array([x, y])
-    return e, t, ov.losses(target, t[None], c)[0]
+    return e, t, cols, ov.losses(target, t[None], c, shape)[0]
 
 
 def separate(inst: Instance, cache: NFPCache, rotations: RotationProposal, layout: Layout,
@@ -371,8 +389,8 @@ def least_overlap(inst: Instance, cache: NFPCache, rotations: RotationProposal, 
                   rounds: int = SEPARATE_ROUNDS) -> tuple[Layout | None, float, int]:
     """`separate`'s search, which also hands back its failures: (the layout of least total
     overlap found inside `box`, that overlap (0: separated), copy moves made); the layout is
-    None when a copy fits the box at no rotation tried. A strike ends after `rounds` rounds
-    without progress."""
+    None when a copy fits the box at no rotation tried, or `should_stop()` came before the
+    overlaps were read. A strike ends after `rounds` rounds without progress."""
     layout = layout.copy()
     for c in range(len(inst.copies)):
         rot = current = float(layout.rotation[c])
@@ -390,7 +408,10 @@ def least_overlap(inst: Instance, cache: NFPCache, rotations: RotationProposal, 
             return None, np.inf, 0
         layout.rotation[c] = rot
         layout.translation[c] = np.clip(layout.translation[c], span[:2], span[2:])
-    ov = Overlaps(inst, cache, layout)
+    try:
+        ov = Overlaps(inst, cache, layout, should_stop)
+    except _Stopped:
+        return None, np.inf, 0
     best_total, best, best_loss = ov.total(), ov.layout.copy(), ov.loss.copy()
     moves = strikes = 0
     # sparrow's Algorithm 9: a strike is `rounds` rounds without progress (an overlap below
@@ -403,8 +424,10 @@ def least_overlap(inst: Instance, cache: NFPCache, rotations: RotationProposal, 
             if should_stop():
                 return best, best_total, moves
             for c in rng.permutation(ov.colliding()):
-                if not (ov.loss[c] > 0).any():   # freed by an earlier move of this round
+                if not ov.loss.rows[c]:   # freed by an earlier move of this round
                     continue
+                if should_stop():   # a round of thousands of colliding copies takes seconds
+                    return best, best_total, moves
                 rot = float(ov.layout.rotation[c])
                 found = _best_pose(ov, c, rot, box, rng)
                 for other in _other_rotations(rotations, int(inst.copies[c]), rot, rng):
@@ -413,7 +436,7 @@ def least_overlap(inst: Instance, cache: NFPCache, rotations: RotationProposal, 
                         found, rot = alt, other
                 moves += 1
                 if found is not None:
-                    ov.place(c, rot, found[1], found[2])
+                    ov.place(c, rot, *found[1:])
             total = ov.total()
             ov.reweigh()
             if total < best_total * (1 - 1e-9):
