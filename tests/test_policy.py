@@ -326,6 +326,39 @@ def test_lookahead_teacher_judges_each_draw_by_where_the_next_moves_reach():
     assert all(np.array_equal(s["gain"], s["step"]) for s in plain)
 
 
+def test_elites_teacher_judges_each_elite_by_where_the_search_reaches_and_the_critic_learns_to_rank():
+    """An `elites` choice holds the search's best elites (as the critic sees them when it picks:
+    step 0, its own occupancy the best so far), each judged by the best occupancy the search
+    reaches from it, which is never below its own; the best are those that reach most, not all
+    of them. A fresh critic learns to put its softmax on them (the listwise loss on V)."""
+    from hybridnest.policy.imitation import imitate, imitation_batch
+    from hybridnest.search.teacher import elite_samples
+
+    inst = load_instance(EXAMPLES / "pcb4.json")
+    samples = elite_samples(KitSource([inst]), 6, seed=0, moves=2000, follow=60)   # 2000: a few episodes' elites
+    assert len(samples) == 6
+    for s in samples:
+        reached, own, best = s["reached"], s["occupancy"], s["best"]
+        assert 2 <= len(s["options"]) == len(reached) == len(own) <= 4
+        assert np.all(reached >= own - 1e-12)
+        assert best.any() and not best.all() and reached[best].min() > reached[~best].max()
+        for o, occ in zip(s["options"], own):
+            assert o.scalars[0] == 0.0 and abs(float(o.scalars[1]) - occ) < 1e-6
+    batch = imitation_batch(samples)
+    assert batch["contours"].shape[:2] == batch["option_mask"].shape == batch["target"].shape
+    assert torch.allclose(batch["target"].sum(1), torch.ones(6))
+    assert not batch["target"][~batch["option_mask"]].any()
+    torch.manual_seed(0)
+    model = ActorCritic()
+    with torch.no_grad():
+        first = model.option_scores(batch)["score"]
+    losses = imitate(model, batch, epochs=12, lr=1e-3, minibatch=3, seed=0, log=lambda _: None)
+    assert losses[-1] < losses[0]
+    with torch.no_grad():
+        score = model.option_scores(batch)["score"]
+    assert (score[~batch["option_mask"]] < -1e8).all() and not torch.equal(first, score)
+
+
 def test_angles_teacher_labels_the_best_layouts_angles_in_quarter_turns():
     """An `angles` sample shows the kit before the search and asks, for one copy, for the bins
     that turn it onto its best layout's angle or a quarter turn from it; a fresh model learns

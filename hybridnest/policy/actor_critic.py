@@ -130,6 +130,17 @@ class ActorCritic(nn.Module):
         return {"score": logp_item + logp_rot, "value": self.value(h, batch["mask"], batch["scalars"])}
 
 
+    def option_scores(self, batch: dict) -> dict:
+        """V of each of a choice's options (`contours`, `mask`, `scalars` with a second axis of
+        options, `option_mask` (B, K) marking the real ones; the others score far below): the
+        ranking loss of the `elites` teacher (hybridnest/policy/imitation.py)."""
+        b, k = batch["option_mask"].shape
+        flat = {name: batch[name].flatten(0, 1) for name in ("contours", "mask", "scalars")}
+        h = self.represent_polygons(flat["contours"], flat["mask"], flat["scalars"])
+        value = self.value(h, flat["mask"], flat["scalars"]).float().reshape(b, k)
+        return {"score": value.masked_fill(~batch["option_mask"], -1e9), "value": value}
+
+
 def save_policy(model: ActorCritic, path: str | Path, extra: dict | None = None) -> None:
     torch.save({"model_config": model.cfg.to_dict(), "model": model.state_dict(), **(extra or {})}, path)
 

@@ -10,7 +10,9 @@ cross-entropy stays in PPO's loss (`Args.imitation_coef`), so the prior is not w
 the sparse max-reward is still being found. Samples drawn ahead of training (`hybridnest teach`,
 hybridnest/search/teacher.py's `store_samples`) are read back by `stored_samples`. A teacher of
 candidates (the `ranking` teacher: several relocations per state, each with the gain it would
-make) trains the stage-1 heads to score which of them pays (a listwise loss, `imitation_loss`).
+make) trains the stage-1 heads to score which of them pays (a listwise loss, `imitation_loss`);
+a teacher of options (the `elites` teacher: several layouts an episode could start from, the
+best marked) trains V to rank them by the same loss.
 """
 
 from __future__ import annotations
@@ -32,6 +34,8 @@ def imitation_batch(samples: list[dict]) -> dict:
     `place`: the input of `model.evaluate`), or for the `ranking` teacher each state's candidate
     moves and the share of the target each gets (`candidates`, `target`: of
     `model.candidate_scores`; the target is spread evenly over the best ones)."""
+    if "options" in samples[0]:
+        return option_batch(samples)
     data = observation_batch([s["obs"] for s in samples])
     if "candidates" in samples[0]:
         best = np.stack([s["best"] for s in samples])
@@ -42,6 +46,22 @@ def imitation_batch(samples: list[dict]) -> dict:
     data.update(boundary_batch([s["bound"] for s in samples]))
     for key in ("item", "rotation", "place"):
         data[key] = torch.tensor([s[key] for s in samples])
+    return data
+
+
+def option_batch(samples: list[dict]) -> dict:
+    """The `elites` teacher's choices as one batch: each sample's options as observations (B, K,
+    ...), padded to the most options by repeats of its first, `option_mask` (B, K) marking the
+    real ones, and `target` spread evenly over its best ones."""
+    k = max(len(s["options"]) for s in samples)
+    padded = [s["options"] + [s["options"][0]] * (k - len(s["options"])) for s in samples]
+    flat = observation_batch([o for options in padded for o in options])
+    data = {name: t.reshape(len(samples), k, *t.shape[1:]) for name, t in flat.items()}
+    best = np.zeros((len(samples), k))
+    for b, s in enumerate(samples):
+        best[b, :len(s["best"])] = s["best"]
+    data["option_mask"] = torch.from_numpy(np.arange(k)[None, :] < np.array([len(s["options"]) for s in samples])[:, None])
+    data["target"] = torch.from_numpy(best / best.sum(axis=1, keepdims=True)).float()
     return data
 
 
@@ -69,6 +89,8 @@ def imitation_loss(out: dict, batch: dict) -> torch.Tensor:
 
 def forward(model: ActorCritic, batch: dict) -> dict:
     """The model's output an `imitation_batch` is scored on."""
+    if "option_mask" in batch:
+        return model.option_scores(batch)
     return model.candidate_scores(batch) if "candidates" in batch else model.evaluate(batch)
 
 

@@ -35,6 +35,12 @@ draw scores what the walk would find without it.
 asked of the kit as it looks before the search starts (in shelves, each item along its own
 axes in a random quarter turn), for an angle prior read once per solve (SearchConfig.prior_angles).
 
+`elites` (issue 20, "train the critic on the decision it is used for"): the full search's best
+elites, each followed by ELITE_FOLLOW moves of the search on common random numbers and judged
+by the best it reaches. The critic picks among elites where it is asked (SearchConfig.prior_elites);
+trained by the listwise loss on V over them (hybridnest/policy/imitation.py), it learns which
+start pays, rather than the value of a PPO episode it was trained for so far.
+
 `store_samples` (`hybridnest teach`) draws a teacher's samples into a folder in seeded shards, so
 a long generation runs in the background, resumes where it stopped and trains any number of
 runs (`hybridnest train --imitation-data`, read by hybridnest/policy/imitation.py's
@@ -78,6 +84,8 @@ RANKING_WALK = 48        # ... of this many heuristic moves, from each of a kit'
 RANKING_TIE = 1e-9       # gains (relative cost) closer than this are equal
 RANKING_LOOKAHEAD = 32   # the `lookahead` teacher's heuristic moves after each draw
 ANGLE_SMOOTH = 1         # the `angles` teacher's targets: the bins within this many of a best angle
+ELITE_FOLLOW = 600       # the `elites` teacher's moves of the full search from each elite (an episode
+                         # ends SearchConfig.episode_patience moves after its last new best)
 
 
 def _sample(view: LayoutView, cache: NFPCache, layout: Layout, c: int, k: int, target: np.ndarray,
@@ -124,13 +132,14 @@ def heuristic_samples(kits: KitSource, count: int, seed: int, episode_moves: int
 
 
 def _searched_kits(kits: KitSource, rng: np.random.Generator, moves: int, cfg: SearchConfig, more):
-    """Kits drawn one after another while `more()`, each with the full search's best layout after
-    `moves` moves (one worker) and a fresh NFP cache, rotation proposal and view to sample it with."""
+    """Kits drawn one after another while `more()`, each with the full search's result after
+    `moves` moves (one worker: its best layout and elites) and a fresh NFP cache, rotation
+    proposal and view to sample it with."""
     while more():
         inst = kits.draw(rng)
-        best = run_worker(inst, int(rng.integers(2**31)), 0, None, moves, cfg).layout
+        searched = run_worker(inst, int(rng.integers(2**31)), 0, None, moves, cfg)
         rotations = RotationProposal(inst, cfg)
-        yield inst, best, NFPCache(inst), rotations, LayoutView(inst, rotations.allowed)
+        yield inst, searched, NFPCache(inst), rotations, LayoutView(inst, rotations.allowed)
 
 
 def search_samples(kits: KitSource, count: int, seed: int, improving_only: bool = False,
@@ -141,7 +150,8 @@ def search_samples(kits: KitSource, count: int, seed: int, improving_only: bool 
     rng = np.random.default_rng([seed, 98])
     cfg = SearchConfig()
     out: list[dict] = []
-    for inst, best, cache, rotations, view in _searched_kits(kits, rng, moves, cfg, lambda: len(out) < count):
+    for inst, searched, cache, rotations, view in _searched_kits(kits, rng, moves, cfg, lambda: len(out) < count):
+        best = searched.layout
         best_cost = layout_cost(inst, best)
         for _ in range(DISPLACED):
             c = int(rng.integers(len(inst.copies)))
@@ -193,7 +203,7 @@ def ranking_samples(kits: KitSource, count: int, seed: int, improving_only: bool
     cfg = SearchConfig()
     out: list[dict] = []
     for inst, searched, cache, rotations, view in _searched_kits(kits, rng, moves, cfg, lambda: len(out) < count):
-        for layout in (construct(inst, cache, rotations.draw, rng), searched):
+        for layout in (construct(inst, cache, rotations.draw, rng), searched.layout):
             cost = best_cost = layout_cost(inst, layout)
             for _ in range(RANKING_WALK):
                 boxes = copy_boxes(inst, layout)
@@ -240,7 +250,8 @@ def angle_samples(kits: KitSource, count: int, seed: int, improving_only: bool =
     cfg = SearchConfig()
     out: list[dict] = []
     bins = np.arange(ROTATION_BINS)
-    for inst, best, _, rotations, view in _searched_kits(kits, rng, moves, cfg, lambda: len(out) < count):
+    for inst, searched, _, rotations, view in _searched_kits(kits, rng, moves, cfg, lambda: len(out) < count):
+        best = searched.layout
         # per item, its copies' best angles and their quarter turns
         best_angles = [[float(best.rotation[d]) + 90.0 * q for d in np.flatnonzero(np.asarray(inst.copies) == k)
                         for q in range(4)] for k in range(len(inst.items))]
@@ -261,9 +272,36 @@ def angle_samples(kits: KitSource, count: int, seed: int, improving_only: bool =
     return out
 
 
+def elite_samples(kits: KitSource, count: int, seed: int, improving_only: bool = False,
+                  moves: int = SEARCH_TEACHER_MOVES, follow: int = ELITE_FOLLOW) -> list[dict]:
+    """`count` choices of an episode's start among the full search's best elites after `moves`
+    moves (up to four: WorkerResult.elites), each elite judged by the best occupancy the search
+    reaches in `follow` moves from it, every elite of a choice followed by the same random
+    numbers (the module's `elites` teacher). A choice is kept where the outcomes differ; with
+    `improving_only`, only where the best of them beats every elite's own occupancy."""
+    rng = np.random.default_rng([seed, 95])
+    cfg = SearchConfig()
+    out: list[dict] = []
+    for inst, searched, _, _, view in _searched_kits(kits, rng, moves, cfg, lambda: len(out) < count):
+        elites = searched.elites
+        if len(elites) < 2:
+            continue
+        common = int(rng.integers(2**31))   # common random numbers for every elite
+        reached = np.array([run_worker(inst, common, 0, None, follow, cfg, warm=lay).occupancy
+                            for _, lay in elites])
+        best = reached >= reached.max() - RANKING_TIE
+        if best.all() or improving_only and reached.max() <= max(occ for occ, _ in elites) + RANKING_TIE:
+            continue
+        # observed as the critic sees them when it picks (PolicyProposer.best_start): step 0,
+        # each its own occupancy as the best so far
+        out.append({"options": [view.observe(lay, 0.0, occ) for occ, lay in elites], "best": best,
+                    "reached": reached, "occupancy": np.array([occ for occ, _ in elites])})
+    return out
+
+
 TEACHERS = {"heuristic": heuristic_samples, "search": search_samples,   # Args.imitation_teacher
             "ranking": ranking_samples, "lookahead": partial(ranking_samples, lookahead=RANKING_LOOKAHEAD),
-            "angles": angle_samples}
+            "angles": angle_samples, "elites": elite_samples}
 SEARCHING_TEACHERS = tuple(name for name, draw in TEACHERS.items()   # those whose search length is `moves`
                            if "moves" in inspect.signature(draw).parameters)
 
