@@ -11,7 +11,10 @@ checkpoint scores best is one of the state's best, one that improves and one the
 take, and its mean gain, against a random candidate's (what `prior_moves` would gain over the
 heuristic's own draw). On an `angles` teacher's samples: how often a draw from the checkpoint's
 angle prior is one of the best layout's angles, against a uniform draw and the heuristic's
-aligned and hull-edge angles.
+aligned and hull-edge angles. On an `elites` teacher's samples: how often the elite a checkpoint's
+critic values most is one that reaches the best, and its mean regret (the best reached minus its
+own, in pp of occupancy), against a random elite's and the one of highest occupancy (what
+`elite_tournament` prefers).
 """
 
 from __future__ import annotations
@@ -93,6 +96,30 @@ def angle_rows(samples: list[dict], models: list) -> None:
         print(f"| {name} | {imitation_loss(out, batch).item():.3f} | {mass:.1%} |")
 
 
+def elite_rows(samples: list[dict], models: list) -> None:
+    """An `elites` teacher's samples: for each way of picking one of a choice's elites, how
+    often it is one that reaches the best and its mean regret in pp of occupancy."""
+    batch = imitation_batch(samples)
+    reached = [s["reached"] for s in samples]
+
+    def row(name: str, picks, loss: str = "") -> None:
+        hit = np.mean([s["best"][p] for s, p in zip(samples, picks)])
+        regret = np.mean([r.max() - r[p] for r, p in zip(reached, picks)])
+        print(f"| {name} | {loss} | {hit:.1%} | {100 * regret:.3f} |")
+
+    print("| pick | ranking loss (nats) | picks a best | mean regret (pp) |")
+    print("|---|---:|---:|---:|")
+    hit = np.mean([s["best"].mean() for s in samples])
+    regret = np.mean([r.max() - r.mean() for r in reached])
+    print(f"| a random elite | {np.mean([math.log(len(r)) for r in reached]):.3f} | {hit:.1%} | {100 * regret:.3f} |")
+    row("the highest occupancy", [int(np.argmax(s["occupancy"])) for s in samples])
+    for name, model in models:
+        model.eval()
+        with torch.no_grad():
+            out = model.option_scores(batch)
+        row(name, out["score"].argmax(1).tolist(), f"{imitation_loss(out, batch).item():.3f}")
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("data", help="a folder `hybridnest teach` filled")
@@ -103,6 +130,9 @@ def main() -> None:
     samples = stored_samples(opts.data, opts.count)
     torch.manual_seed(0)
     models = [("untrained", ActorCritic())] + [(c, load_policy(c)[0]) for c in opts.checkpoints]
+    if "options" in samples[0]:
+        elite_rows(samples, models)
+        return
     if "edges" in samples[0]:
         angle_rows(samples, models)
         return

@@ -129,7 +129,6 @@ class ActorCritic(nn.Module):
         logp_rot = torch.log_softmax(s1.rotation_logits.float(), dim=-1)[rows, c, k]
         return {"score": logp_item + logp_rot, "value": self.value(h, batch["mask"], batch["scalars"])}
 
-
     def option_scores(self, batch: dict) -> dict:
         """V of each of a choice's options (`contours`, `mask`, `scalars` with a second axis of
         options, `option_mask` (B, K) marking the real ones; the others score far below): the
