@@ -7,7 +7,10 @@ median of --repeats; then --repeats compressions of a 2 % slice from that layout
 resident memory so far.
 
     python scripts/bench_separator.py [--copies 24,96,400,1600,3200,12800] [--repeats 5] [--cap 5]
-    PYTHONPATH=OTHER_CHECKOUT python scripts/bench_separator.py   # the same at another commit
+    cp scripts/bench_separator.py OTHER_CHECKOUT/scripts/ && cd OTHER_CHECKOUT && python scripts/bench_separator.py
+
+(another commit: run the copy inside its checkout, whose root scripts/make_examples.py puts first
+on sys.path; PYTHONPATH alone would still import this one)
 """
 
 from __future__ import annotations
