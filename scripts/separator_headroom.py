@@ -1,0 +1,86 @@
+"""Is there room for a learned proposal of the separator's poses? (issue 20, "measure before building")
+
+The separator moves each colliding copy to the best of BOX_SAMPLES uniform and FOCUS_SAMPLES
+focused sample poses, refined by coordinate descent (sparrow's Algorithm 6; hybridnest/search/
+separator.py). A prior that proposes those samples can only pay if better samples make
+separations succeed: so, per kit, the same compressions (the driver's slice ratios, seeds 0, 1,
+...) of the full search's best layout after --moves moves of one worker, with the samples as
+they are and --more times as many: how many separate (a smaller valid layout), the copy moves
+they make and the seconds they take. If more samples raise the successes per copy move, a
+proposal that puts the default's few samples where the many would find their best has room;
+if not, the pose search is not where a prior can help.
+
+    python scripts/separator_headroom.py benchmarks/p4 [--kits 15] [--compressions 20] [--moves 3000] [--more 4]
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+
+ROOT = Path(__file__).resolve().parent.parent
+sys.path.insert(0, str(ROOT))
+
+from hybridnest import load_instance  # noqa: E402
+from hybridnest.layout import layout_cost  # noqa: E402
+from hybridnest.nfp_cache import NFPCache  # noqa: E402
+from hybridnest.search import separator  # noqa: E402
+from hybridnest.search.config import SearchConfig  # noqa: E402
+from hybridnest.search.driver import COMPRESS_RANGE, run_worker  # noqa: E402
+from hybridnest.search.proposals import RotationProposal  # noqa: E402
+
+
+def compressions(inst, layout, count: int, samples: tuple[int, int], cfg: SearchConfig) -> tuple[int, int, float]:
+    """(successes, copy moves, seconds) of `count` compressions of `layout` with (uniform,
+    focused) pose samples per copy move, seeds 0 .. count - 1, a fresh NFP cache warmed first."""
+    separator.BOX_SAMPLES, separator.FOCUS_SAMPLES = samples
+    cache, rotations = NFPCache(inst), RotationProposal(inst, cfg)
+    cost = layout_cost(inst, layout)
+    separator.compress(inst, cache, rotations, layout, cost, cfg.compress_ratio, np.random.default_rng(10**6),
+                       lambda: False)   # the layout's NFPs, outside the clock
+    wins = moves = 0
+    t0 = time.perf_counter()
+    for seed in range(count):
+        rng = np.random.default_rng(seed)
+        ratio = cfg.compress_ratio * COMPRESS_RANGE ** -rng.random()
+        step, made = separator.compress(inst, cache, rotations, layout, cost, ratio, rng, lambda: False)
+        wins, moves = wins + (step is not None), moves + made
+    return wins, moves, time.perf_counter() - t0
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("kits", help="a folder of instance JSON files")
+    ap.add_argument("--kits", dest="count", type=int, default=15)
+    ap.add_argument("--compressions", type=int, default=20)
+    ap.add_argument("--moves", type=int, default=3000)
+    ap.add_argument("--more", type=int, default=4)
+    opts = ap.parse_args()
+    cfg = SearchConfig()
+    default = (separator.BOX_SAMPLES, separator.FOCUS_SAMPLES)
+    settings = {"as they are": default, f"x{opts.more}": (default[0] * opts.more, default[1] * opts.more)}
+    totals = {name: np.zeros(3) for name in settings}
+    print("| kit | " + " | ".join(f"{n}: separated, copy moves, s" for n in settings) + " |")
+    print("|---|" + "---:|" * len(settings))
+    for path in sorted(Path(opts.kits).glob("*.json"))[:opts.count]:
+        inst = load_instance(path)
+        layout = run_worker(inst, 0, 0, None, opts.moves, cfg).layout
+        cells = []
+        for name, samples in settings.items():
+            row = compressions(inst, layout, opts.compressions, samples, cfg)
+            totals[name] += row
+            cells.append(f"{row[0]}/{opts.compressions}, {row[1]}, {row[2]:.1f}")
+        print(f"| {path.stem} | " + " | ".join(cells) + " |", flush=True)
+    print("\n| pose samples | separated | copy moves | seconds | separated per 1000 copy moves | per minute |")
+    print("|---|---:|---:|---:|---:|---:|")
+    for name, (wins, moves, seconds) in totals.items():
+        print(f"| {name} | {wins:.0f} | {moves:.0f} | {seconds:.1f} | {1000 * wins / max(moves, 1):.2f} "
+              f"| {60 * wins / max(seconds, 1e-9):.1f} |")
+
+
+if __name__ == "__main__":
+    main()
