@@ -10,7 +10,15 @@ they make and the seconds they take. If more samples raise the successes per cop
 proposal that puts the default's few samples where the many would find their best has room;
 if not, the pose search is not where a prior can help.
 
+With --cuts N, where the slice is taken instead: each kit's layout compressed with the slice at
+N positions along each shrinkable axis (`compress(slice_at=...)`), each with --compressions
+seeds (the driver's ratio draw, the same for every position), split in two halves. The position
+that separates most often on the first half is scored on the second, against all positions'
+mean there: if it separates more often, which slice to take is a choice a model could learn
+from the layout; if not, where it succeeds is luck.
+
     python scripts/separator_headroom.py benchmarks/p4 [--kits 15] [--compressions 20] [--moves 3000] [--more 4]
+    python scripts/separator_headroom.py benchmarks/p4 --cuts 8 --compressions 6
 """
 
 from __future__ import annotations
@@ -26,7 +34,7 @@ ROOT = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(ROOT))
 
 from hybridnest import load_instance  # noqa: E402
-from hybridnest.layout import layout_cost  # noqa: E402
+from hybridnest.layout import bounding_box, layout_cost  # noqa: E402
 from hybridnest.nfp_cache import NFPCache  # noqa: E402
 from hybridnest.search import separator  # noqa: E402
 from hybridnest.search.config import SearchConfig  # noqa: E402
@@ -37,19 +45,53 @@ from hybridnest.search.proposals import RotationProposal  # noqa: E402
 def compressions(inst, layout, count: int, samples: tuple[int, int], cfg: SearchConfig) -> tuple[int, int, float]:
     """(successes, copy moves, seconds) of `count` compressions of `layout` with (uniform,
     focused) pose samples per copy move, seeds 0 .. count - 1, a fresh NFP cache warmed first."""
+    default = separator.BOX_SAMPLES, separator.FOCUS_SAMPLES
     separator.BOX_SAMPLES, separator.FOCUS_SAMPLES = samples
-    cache, rotations = NFPCache(inst), RotationProposal(inst, cfg)
-    cost = layout_cost(inst, layout)
-    separator.compress(inst, cache, rotations, layout, cost, cfg.compress_ratio, np.random.default_rng(10**6),
-                       lambda: False)   # the layout's NFPs, outside the clock
-    wins = moves = 0
-    t0 = time.perf_counter()
-    for seed in range(count):
-        rng = np.random.default_rng(seed)
-        ratio = cfg.compress_ratio * COMPRESS_RANGE ** -rng.random()
-        step, made = separator.compress(inst, cache, rotations, layout, cost, ratio, rng, lambda: False)
-        wins, moves = wins + (step is not None), moves + made
-    return wins, moves, time.perf_counter() - t0
+    try:
+        cache, rotations = NFPCache(inst), RotationProposal(inst, cfg)
+        cost = layout_cost(inst, layout)
+        separator.compress(inst, cache, rotations, layout, cost, cfg.compress_ratio, np.random.default_rng(10**6),
+                           lambda: False)   # the layout's NFPs, outside the clock
+        wins = moves = 0
+        t0 = time.perf_counter()
+        for seed in range(count):
+            rng = np.random.default_rng(seed)
+            ratio = cfg.compress_ratio * COMPRESS_RANGE ** -rng.random()
+            step, made = separator.compress(inst, cache, rotations, layout, cost, ratio, rng, lambda: False)
+            wins, moves = wins + (step is not None), moves + made
+        return wins, moves, time.perf_counter() - t0
+    finally:   # the next kit's search runs with the separator as it is
+        separator.BOX_SAMPLES, separator.FOCUS_SAMPLES = default
+
+
+def cut_rows(paths: list[Path], cuts: int, seeds: int, moves: int, cfg: SearchConfig) -> None:
+    """The --cuts measurement: per kit, separations per position on each half of the seeds."""
+    half = seeds // 2
+    picked = mean = hindsight = 0.0
+    print("| kit | positions | separated, first half | second half | the first half's best, on the second |")
+    print("|---|---:|---:|---:|---:|")
+    for path in paths:
+        inst = load_instance(path)
+        layout = run_worker(inst, 0, 0, None, moves, cfg).layout
+        cache, rotations = NFPCache(inst), RotationProposal(inst, cfg)
+        cost = layout_cost(inst, layout)
+        axes = separator.shrinkable_axes(inst, bounding_box(inst, layout))
+        cells = [(axis, (i + 0.5) / cuts) for axis in axes for i in range(cuts)]
+        wins = np.zeros((len(cells), 2 * half))
+        for seed in range(2 * half):
+            ratio = cfg.compress_ratio * COMPRESS_RANGE ** -np.random.default_rng([seed, 1]).random()
+            for c, cell in enumerate(cells):
+                step, _ = separator.compress(inst, cache, rotations, layout, cost, ratio, np.random.default_rng(seed),
+                                             lambda: False, slice_at=cell)
+                wins[c, seed] = step is not None
+        first, second = wins[:, :half].sum(1), wins[:, half:].mean(1)
+        best = first == first.max()   # ties: their mean
+        picked, mean, hindsight = picked + second[best].mean(), mean + second.mean(), hindsight + second.max()
+        print(f"| {path.stem} | {len(cells)} | {first.mean() / half:.1%} | {second.mean():.1%} "
+              f"| {second[best].mean():.1%} |", flush=True)
+    n = len(paths)
+    print(f"\nsecond half, mean over kits: every position {mean / n:.1%}; the first half's best {picked / n:.1%}; "
+          f"the second half's own best (hindsight) {hindsight / n:.1%}")
 
 
 def main() -> None:
@@ -59,8 +101,12 @@ def main() -> None:
     ap.add_argument("--compressions", type=int, default=20)
     ap.add_argument("--moves", type=int, default=3000)
     ap.add_argument("--more", type=int, default=4)
+    ap.add_argument("--cuts", type=int, default=0, help="measure the slice's position at this many per axis")
     opts = ap.parse_args()
     cfg = SearchConfig()
+    if opts.cuts:
+        cut_rows(sorted(Path(opts.kits).glob("*.json"))[:opts.count], opts.cuts, opts.compressions, opts.moves, cfg)
+        return
     default = (separator.BOX_SAMPLES, separator.FOCUS_SAMPLES)
     settings = {"as they are": default, f"x{opts.more}": (default[0] * opts.more, default[1] * opts.more)}
     totals = {name: np.zeros(3) for name in settings}

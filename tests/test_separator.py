@@ -233,3 +233,26 @@ def test_a_stop_while_reading_the_overlaps_ends_the_separation():
     piled.translation = feasible.translation * 0.7 + 0.3 * (box[:2] + box[2:]) / 2
     assert least_overlap(inst, cache, rotations, piled, box, rng, lambda: True) == (None, np.inf, 0)
     assert separate(inst, cache, rotations, piled, box, rng, lambda: True) == (None, 0)
+
+
+def test_a_slice_taken_where_asked_is_the_one_drawn_there():
+    """`slice_at` takes the slice a draw would take at that axis and position: the same result
+    as the random rng draw it replaces, and nothing on an axis that may not shrink."""
+    inst, cache, rotations, _, layout = constructed(EXAMPLES / "pcb8.json", 0)
+    cost = layout_cost(inst, layout)
+    for seed in range(4):
+        drawn = np.random.default_rng(seed)
+        axis, at = [0, 1][int(drawn.integers(2))], drawn.random()
+        rest = np.random.default_rng(seed)
+        rest.integers(2), rest.random()   # what the draw of the slice takes
+        (step, moves) = compress(inst, cache, rotations, layout, cost, 0.01, np.random.default_rng(seed), lambda: False)
+        (asked, asked_moves) = compress(inst, cache, rotations, layout, cost, 0.01, rest, lambda: False,
+                                        slice_at=(axis, at))
+        assert moves == asked_moves and (step is None) == (asked is None)
+        if step is not None:
+            assert step[1] == asked[1] and step[0].key() == asked[0].key()
+    strip = load_instance({"items": [{"outline": [[0, 0], [10, 0], [10, 10], [0, 10]], "quantity": 2}],
+                           "panel": {"height": 30}})
+    two = Layout(np.zeros(2), np.array([[0.0, 0.0], [10.0, 0.0]]))
+    assert compress(strip, NFPCache(strip), RotationProposal(strip, SearchConfig()), two, layout_cost(strip, two),
+                    0.01, np.random.default_rng(0), lambda: False, slice_at=(1, 0.5)) == (None, 0)

@@ -497,11 +497,13 @@ def swap_large(inst: Instance, layout: Layout, boxes: np.ndarray, rng: np.random
 
 def compress(inst: Instance, cache: NFPCache, rotations: RotationProposal, layout: Layout,
              cost: float, ratio: float, rng: np.random.Generator,
-             should_stop: Callable[[], bool], swap: float = 0.0) -> tuple[tuple[Layout, float] | None, int]:
+             should_stop: Callable[[], bool], swap: float = 0.0,
+             slice_at: tuple[int, float] | None = None) -> tuple[tuple[Layout, float] | None, int]:
     """Take a slice of `ratio` x the box's extent out of one shrinkable axis at a random
-    position, shift the copies whose centre lies beyond it in (with probability `swap`, swap two
-    large copies first), and separate. Returns ((layout, panel cost) or None when it failed or
-    is not cheaper, copy moves made: 0 when there is no pair to separate or no axis can shrink)."""
+    position (`slice_at`: that axis and the position as a share of the box's extent instead),
+    shift the copies whose centre lies beyond it in (with probability `swap`, swap two large
+    copies first), and separate. Returns ((layout, panel cost) or None when it failed or is not
+    cheaper, copy moves made: 0 when there is no pair to separate or no axis can shrink)."""
     n = len(inst.copies)
     if n < 2:
         return None, 0
@@ -510,9 +512,14 @@ def compress(inst: Instance, cache: NFPCache, rotations: RotationProposal, layou
     axes = shrinkable_axes(inst, box)
     if not axes:
         return None, 0
-    axis = axes[int(rng.integers(len(axes)))]
+    if slice_at is None:
+        axis, at = axes[int(rng.integers(len(axes)))], rng.random()
+    elif slice_at[0] in axes:
+        axis, at = slice_at
+    else:
+        return None, 0
     extent = box[2 + axis] - box[axis]
-    cut = box[axis] + rng.random() * extent
+    cut = box[axis] + at * extent
     delta = ratio * extent
     shrunk = box.copy()
     shrunk[2 + axis] -= delta
