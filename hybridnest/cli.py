@@ -499,13 +499,14 @@ def build_parser() -> argparse.ArgumentParser:
                    help="PPO arguments as JSON (policy.ppo.Args fields, e.g. learning_rate); they override the flags")
     t.set_defaults(run=_cmd_train)
     te = sub.add_parser("teach", help="draw a teacher's samples for imitation into a folder (resumable)")
-    te.add_argument("--teacher", choices=["heuristic", "search", "ranking", "lookahead", "angles", "elites"],
+    te.add_argument("--teacher", choices=["heuristic", "search", "ranking", "lookahead", "angles", "elites", "slices"],
                     default="search",
                     help="search: the way back to the full search's best layouts; heuristic: its single moves; "
                          "ranking: which of the heuristic's drawn relocations pays (for prior_moves); "
                          "lookahead: which of them leads to the most gain over the next heuristic moves; "
                          "angles: the angles the full search's best layouts give each item (for prior_angles); "
-                         "elites: which of the search's best elites the search goes furthest from (for prior_elites)")
+                         "elites: which of the search's best elites the search goes furthest from (for prior_elites); "
+                         "slices: where a compression's slice separates, on the search's best elites (for prior_slices)")
     te.add_argument("--samples", type=int, required=True, help="samples wanted in the folder in all")
     te.add_argument("--out", required=True, help="the folder (a stopped call resumes there)")
     te.add_argument("--tier", choices=sorted(TIERS), default="p4", help="kit size drawn from the dataset")
@@ -517,7 +518,7 @@ def build_parser() -> argparse.ArgumentParser:
     te.add_argument("--seed", type=int, default=0)
     te.add_argument("--teacher-moves", type=int, default=None,
                     help="moves of the full search per kit whose best layout teaches (search, ranking, "
-                         "lookahead, angles, elites; default: search/teacher.py's SEARCH_TEACHER_MOVES, whose layouts "
+                         "lookahead, angles, elites, slices; default: search/teacher.py's SEARCH_TEACHER_MOVES, whose layouts "
                          "are worse than a 60 s solve's)")
     te.add_argument("--jobs", type=int, default=1, help="processes drawing shards")
     te.set_defaults(run=_cmd_teach)

@@ -29,7 +29,7 @@ from .construct import construct
 from .forbidden import forbidden_boundary
 from .geometry import angle_gaps, resample_ring, rotate, signed_area
 from .instance import Instance
-from .layout import Layout, bounding_box, occupancy
+from .layout import Layout, bounding_box, copy_boxes, occupancy
 from .nfp_cache import NFPCache
 from .verify import placement_problem
 
@@ -37,6 +37,7 @@ CONTOUR_POINTS = 120      # per copy: 12 patch tokens of PATCH points (the model
 PATCH = 10                # the seed's patch size (= stage-2 subregions per NFP patch)
 NFP_TOKENS = 32           # at most this many ∂F patches in stage 2
 ROTATION_BINS = 720       # the seed's relative rotation bins
+SLICE_FEATURES = 4        # per copy and compression slice (LayoutView.slice_features)
 KIT_VIEWS = 8             # kit layouts the angle prior reads and its teacher labels (LayoutView.kit_layouts)
 CACHED_KITS = 8           # NFP caches an environment keeps (kits are named by their polygons)
 
@@ -115,6 +116,23 @@ class LayoutView:
                              for c, k in enumerate(self.inst.copies)])
         scalars = np.array([progress, best], np.float32)
         return Observation(((contours - centre) / half).astype(np.float32), scalars, occupancy(self.inst, layout))
+
+    def slice_features(self, layout: Layout, slices: list[tuple[int, float]]) -> np.ndarray:
+        """(len(slices), N, SLICE_FEATURES) float32: how each copy lies to each compression slice
+        (axis, position as a share of the box's extent; hybridnest/search/separator.py's
+        `compress`): its box's near and far edge along the axis from the cut, in the
+        observation's units, whether its centre lies beyond the cut (it shifts in) and the axis."""
+        boxes = copy_boxes(self.inst, layout)
+        box = bounding_box(self.inst, layout)
+        _, half = self.frame(layout)
+        out = np.empty((len(slices), len(boxes), SLICE_FEATURES), np.float32)
+        for s, (axis, at) in enumerate(slices):
+            cut = box[axis] + at * (box[2 + axis] - box[axis])
+            lo, hi = boxes[:, axis] - cut, boxes[:, 2 + axis] - cut
+            out[s, :, 0], out[s, :, 1] = lo / half, hi / half
+            out[s, :, 2] = np.where(lo + hi > 0, 1.0, -1.0)
+            out[s, :, 3] = 1.0 if axis == 0 else -1.0
+        return out
 
     def kit_layouts(self, rng: np.random.Generator, count: int, angles: list | None = None) -> list[Layout]:
         """`count` layouts that show the kit before any search: its copies in shelves of their

@@ -14,7 +14,10 @@ angle prior is one of the best layout's angles, against a uniform draw and the h
 aligned and hull-edge angles. On an `elites` teacher's samples: how often the elite a checkpoint's
 critic values most is one that reaches the best, and its mean regret (the best reached minus its
 own, in pp of occupancy), against a random elite's and the one of highest occupancy (what
-`elite_tournament` prefers).
+`elite_tournament` prefers). On a `slices` teacher's samples: the share of compressions that
+separate at the slice a checkpoint's slice head scores best, against a random slice's (what
+`prior_slices` gains over compress's own draw), the slice that cuts the fewest copies and the
+best in hindsight.
 """
 
 from __future__ import annotations
@@ -120,6 +123,31 @@ def elite_rows(samples: list[dict], models: list) -> None:
         row(name, out["score"].argmax(1).tolist(), f"{imitation_loss(out, batch).item():.3f}")
 
 
+def slice_rows(samples: list[dict], models: list) -> None:
+    """A `slices` teacher's samples: for each way of picking one of a layout's slices, the
+    share of its compressions that separated and how often it is one of the layout's best."""
+    batch = imitation_batch(samples)
+    separated = [s["separated"] for s in samples]
+
+    def row(name: str, picks, loss: str = "") -> None:
+        print(f"| {name} | {loss} | {np.mean([r[p] for r, p in zip(separated, picks)]):.1%} "
+              f"| {np.mean([r[p] == r.max() for r, p in zip(separated, picks)]):.1%} |")
+
+    print("| pick | ranking loss (nats) | its compressions separate | picks a best |")
+    print("|---|---:|---:|---:|")
+    print(f"| a random slice | {math.log(len(separated[0])):.3f} | {np.mean([r.mean() for r in separated]):.1%} "
+          f"| {np.mean([(r == r.max()).mean() for r in separated]):.1%} |")
+    # a copy is cut when its box spans the cut (its near edge before it, its far edge beyond)
+    cut = [((s["slices"][..., 0] < 0) & (s["slices"][..., 1] > 0)).sum(1) for s in samples]
+    row("the one that cuts the fewest copies", [int(np.argmin(c)) for c in cut])
+    row("hindsight", [int(np.argmax(r)) for r in separated])
+    for name, model in models:
+        model.eval()
+        with torch.no_grad():
+            out = model.slice_scores(batch)
+        row(name, out["score"].argmax(1).tolist(), f"{imitation_loss(out, batch).item():.3f}")
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("data", help="a folder `hybridnest teach` filled")
@@ -132,6 +160,9 @@ def main() -> None:
     models = [("untrained", ActorCritic())] + [(c, load_policy(c)[0]) for c in opts.checkpoints]
     if "options" in samples[0]:
         elite_rows(samples, models)
+        return
+    if "slices" in samples[0]:
+        slice_rows(samples, models)
         return
     if "edges" in samples[0]:
         angle_rows(samples, models)

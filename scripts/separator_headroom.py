@@ -15,7 +15,9 @@ N positions along each shrinkable axis (`compress(slice_at=...)`), each with --c
 seeds (the driver's ratio draw, the same for every position), split in two halves. The position
 that separates most often on the first half is scored on the second, against all positions'
 mean there: if it separates more often, which slice to take is a choice a model could learn
-from the layout; if not, where it succeeds is luck.
+from the layout; if not, where it succeeds is luck. Beside it the best axis on the first half
+(how much of that is the axis alone) and two rules that read only the layout (the cut through
+most gaps, the cut across fewest copies): what a learned choice has to beat.
 
     python scripts/separator_headroom.py benchmarks/p4 [--kits 15] [--compressions 20] [--moves 3000] [--more 4]
     python scripts/separator_headroom.py benchmarks/p4 --cuts 8 --compressions 6
@@ -29,12 +31,13 @@ import time
 from pathlib import Path
 
 import numpy as np
+import shapely
 
 ROOT = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(ROOT))
 
 from hybridnest import load_instance  # noqa: E402
-from hybridnest.layout import bounding_box, layout_cost  # noqa: E402
+from hybridnest.layout import bounding_box, copy_boxes, layout_cost, placed_rings  # noqa: E402
 from hybridnest.nfp_cache import NFPCache  # noqa: E402
 from hybridnest.search import separator  # noqa: E402
 from hybridnest.search.config import SearchConfig  # noqa: E402
@@ -64,18 +67,38 @@ def compressions(inst, layout, count: int, samples: tuple[int, int], cfg: Search
         separator.BOX_SAMPLES, separator.FOCUS_SAMPLES = default
 
 
+def line_cover(inst, layout, cells: list[tuple[int, float]]) -> np.ndarray:
+    """Per (axis, share) cell, the share of the cut line across the layout's box that runs
+    inside copies: a slice through gaps shifts copies into room."""
+    polys = shapely.union_all([shapely.Polygon(r[0], r[1:]) for c in range(len(inst.copies))
+                               for r in [placed_rings(inst, layout, c)]])
+    box = bounding_box(inst, layout)
+    cover = []
+    for axis, at in cells:
+        v = box[axis] + at * (box[2 + axis] - box[axis])
+        lo, hi = box[1 - axis], box[3 - axis]
+        ends = [(v, lo), (v, hi)] if axis == 0 else [(lo, v), (hi, v)]
+        cover.append(shapely.LineString(ends).intersection(polys).length / (hi - lo))
+    return np.array(cover)
+
+
 def cut_rows(paths: list[Path], cuts: int, seeds: int, moves: int, cfg: SearchConfig) -> None:
-    """The --cuts measurement: per kit, separations per position on each half of the seeds."""
+    """The --cuts measurement: per kit, separations per position on each half of the seeds, and
+    on the second half those of the positions each rule picks (ties: their mean): the best
+    position and the best axis on the first half, and two rules that read only the layout, the
+    cut that runs least inside copies and the one that cuts the fewest copies' boxes."""
     half = seeds // 2
-    picked = mean = hindsight = 0.0
-    print("| kit | positions | separated, first half | second half | the first half's best, on the second |")
-    print("|---|---:|---:|---:|---:|")
+    rules = ("the first half's best position", "its best axis", "the emptiest cut", "the fewest copies cut")
+    totals = np.zeros(len(rules) + 2)
+    print("| kit | positions | separated, first half | second half | " + " | ".join(rules) + " | hindsight |")
+    print("|---|---:|---:|---:|" + "---:|" * (len(rules) + 1))
     for path in paths:
         inst = load_instance(path)
         layout = run_worker(inst, 0, 0, None, moves, cfg).layout
         cache, rotations = NFPCache(inst), RotationProposal(inst, cfg)
         cost = layout_cost(inst, layout)
-        axes = separator.shrinkable_axes(inst, bounding_box(inst, layout))
+        box = bounding_box(inst, layout)
+        axes = separator.shrinkable_axes(inst, box)
         cells = [(axis, (i + 0.5) / cuts) for axis in axes for i in range(cuts)]
         wins = np.zeros((len(cells), 2 * half))
         for seed in range(2 * half):
@@ -84,14 +107,21 @@ def cut_rows(paths: list[Path], cuts: int, seeds: int, moves: int, cfg: SearchCo
                 step, _ = separator.compress(inst, cache, rotations, layout, cost, ratio, np.random.default_rng(seed),
                                              lambda: False, slice_at=cell)
                 wins[c, seed] = step is not None
-        first, second = wins[:, :half].sum(1), wins[:, half:].mean(1)
-        best = first == first.max()   # ties: their mean
-        picked, mean, hindsight = picked + second[best].mean(), mean + second.mean(), hindsight + second.max()
-        print(f"| {path.stem} | {len(cells)} | {first.mean() / half:.1%} | {second.mean():.1%} "
-              f"| {second[best].mean():.1%} |", flush=True)
-    n = len(paths)
-    print(f"\nsecond half, mean over kits: every position {mean / n:.1%}; the first half's best {picked / n:.1%}; "
-          f"the second half's own best (hindsight) {hindsight / n:.1%}")
+        first, second = wins[:, :half].mean(1), wins[:, half:].mean(1)
+        axis = np.array([a for a, _ in cells])
+        by_axis = np.array([first[axis == a].mean() for a in axis])
+        boxes = copy_boxes(inst, layout)
+        at = np.array([box[a] + share * (box[2 + a] - box[a]) for a, share in cells])
+        spanned = np.array([((boxes[:, a] < v) & (boxes[:, 2 + a] > v)).sum() for (a, _), v in zip(cells, at)])
+        cover = line_cover(inst, layout, cells)
+        picks = [first == first.max(), by_axis == by_axis.max(), cover == cover.min(), spanned == spanned.min()]
+        row = [second.mean()] + [second[p].mean() for p in picks] + [second.max()]
+        totals += row
+        print(f"| {path.stem} | {len(cells)} | {first.mean():.1%} | " + " | ".join(f"{v:.1%}" for v in row) + " |",
+              flush=True)
+    mean = totals / len(paths)
+    print(f"\nsecond half, mean over kits: every position {mean[0]:.1%}; "
+          + "; ".join(f"{r} {v:.1%}" for r, v in zip(rules, mean[1:])) + f"; hindsight {mean[-1]:.1%}")
 
 
 def main() -> None:

@@ -9,7 +9,7 @@ import torch
 
 from conftest import EXAMPLES, star
 from hybridnest import load_instance
-from hybridnest.env import NFP_TOKENS, PATCH, ROTATION_BINS, KitSource, NestingEnv, VecEnv
+from hybridnest.env import NFP_TOKENS, PATCH, ROTATION_BINS, KitSource, LayoutView, NestingEnv, VecEnv
 from hybridnest.instance import Instance, Item
 from hybridnest.verify import layout_problems
 from hybridnest.policy.actor_critic import ActorCritic, boundary_batch, load_policy, observation_batch, save_policy
@@ -357,6 +357,42 @@ def test_elites_teacher_judges_each_elite_by_where_the_search_reaches_and_the_cr
     with torch.no_grad():
         score = model.option_scores(batch)["score"]
     assert (score[~batch["option_mask"]] < -1e8).all() and not torch.equal(first, score)
+
+
+def test_slices_teacher_scores_each_slice_by_its_compressions_and_the_head_learns_to_rank():
+    """A `slices` sample holds a searched layout (step 0, its own occupancy), slices drawn where a
+    compression takes them, how each copy lies to each (its centre beyond the cut: it shifts
+    in) and the share of compressions at each that separated, not all alike. A fresh slice head
+    learns to put its softmax where they separate (the listwise loss); a checkpoint saved
+    before the head existed loads without one."""
+    from hybridnest.layout import Layout
+    from hybridnest.policy.imitation import imitate, imitation_batch
+    from hybridnest.policy.pot import ModelConfig
+    from hybridnest.search.teacher import SLICE_CANDIDATES, slice_samples
+
+    inst = load_instance(EXAMPLES / "pcb8.json")
+    samples = slice_samples(KitSource([inst]), 4, seed=0, moves=300, tries=2)
+    assert len(samples) == 4
+    for s in samples:
+        assert s["obs"].scalars[0] == 0.0 and len(s["cuts"]) == len(s["separated"]) == SLICE_CANDIDATES
+        assert s["separated"].min() < s["separated"].max() and set(s["separated"] * 2) <= {0, 1, 2}
+        assert s["slices"].shape == (SLICE_CANDIDATES, len(inst.copies), 4)
+    # two 10 x 10 squares side by side, the cut at x = 10: the second shifts in, edges in units
+    # of half the box's longer side (10)
+    two = load_instance({"items": [{"outline": [[0, 0], [10, 0], [10, 10], [0, 10]], "quantity": 2}]})
+    side = Layout(np.zeros(2), np.array([[0.0, 0.0], [10.0, 0.0]]))
+    features = LayoutView(two).slice_features(side, [(0, 0.5), (1, 0.25)])
+    assert features[0].tolist() == [[-1.0, 0.0, -1.0, 1.0], [0.0, 1.0, 1.0, 1.0]]
+    assert features[1].tolist() == [[-0.25, 0.75, 1.0, -1.0]] * 2
+    batch = imitation_batch(samples)
+    assert batch["slices"].shape[:2] == batch["slice_mask"].shape == batch["target"].shape
+    assert torch.allclose(batch["target"].sum(1), torch.ones(4))
+    torch.manual_seed(0)
+    model = ActorCritic()
+    losses = imitate(model, batch, epochs=15, lr=1e-3, minibatch=2, seed=0, log=lambda _: None)
+    assert losses[-1] < losses[0]
+    old = ModelConfig.from_dict({k: v for k, v in ModelConfig().to_dict().items() if k != "slice_features"})
+    assert ActorCritic(old).slice_head is None
 
 
 def test_angles_teacher_labels_the_best_layouts_angles_in_quarter_turns():

@@ -212,6 +212,33 @@ def test_a_solve_ranked_by_the_prior_is_valid_deterministic_and_differs_from_the
             values.append(float(prop.model.value(h, ob["mask"], ob["scalars"])))
     assert prop.best_start(starts) == int(np.argmax(values))
     for bad in ({"prior_rotations": 0}, {"prior_moves": 0}, {"prior_elites": 0}, {"prior_every": 0},
-                {"prior_temperature": -1.0}, {"elite_tournament": 0}):
+                {"prior_temperature": -1.0}, {"elite_tournament": 0}, {"prior_slices": 0}, {"compress_axis": "x"}):
         with pytest.raises(ValueError):
             SearchConfig.from_dict(bad)
+
+
+def test_slices_chosen_by_the_head_or_by_the_axis_record_make_valid_deterministic_solves(checkpoint):
+    """`prior_slices` takes the slice the head scores best among its draws (one pass: the same
+    pick as scoring them one by one); `compress_axis` "bandit" draws the axis from the
+    episode's record. Both solve validly, repeatably, and differ from the uniform draw."""
+    from hybridnest.search.separator import draw_slice
+
+    inst = load_instance(EXAMPLES / "pcb8.json")
+    alone = solve(inst, moves=400, workers=1, seed=1, policy="none")
+    for cfg, policy in (({"prior_slices": 4}, str(checkpoint)), ({"compress_axis": "bandit"}, "none")):
+        a = solve(inst, moves=400, workers=1, seed=1, config=cfg, policy=policy)
+        b = solve(inst, moves=400, workers=1, seed=1, config=cfg, policy=policy)
+        assert a.problems() == [] and a.placements == b.placements != alone.placements
+    prop = PolicyProposer(inst, checkpoint, SearchConfig(), seed=0)
+    rng = np.random.default_rng(0)
+    layout = construct(inst, NFPCache(inst), lambda k, _c, r: 0.0, rng)
+    cuts = [draw_slice(inst, layout, rng) for _ in range(5)]
+    alone_scores = []
+    for cut in cuts:
+        assert prop.best_slice(layout, [cut]) == 0
+        ob = observation_batch([prop.view.observe(layout, 0.0, inst.total_area / layout_cost(inst, layout))])
+        ob["slices"] = torch.from_numpy(prop.view.slice_features(layout, [cut]))[None]
+        ob["slice_mask"] = torch.ones(1, 1, dtype=torch.bool)
+        with torch.no_grad():
+            alone_scores.append(float(prop.model.slice_scores(ob)["score"][0, 0]))
+    assert prop.best_slice(layout, cuts) == int(np.argmax(alone_scores)) and prop.has_slices

@@ -15,7 +15,8 @@ from hybridnest.verify import layout_problems
 from hybridnest.search.config import SearchConfig
 from hybridnest.search.proposals import RotationProposal
 from hybridnest.search.pair_table import PairTable
-from hybridnest.search.separator import Overlaps, compress, least_overlap, separate, shrinkable_axes, swap_large
+from hybridnest.search.separator import (Overlaps, compress, draw_slice, least_overlap, separate, shrinkable_axes,
+                                         swap_large)
 
 from conftest import EXAMPLES, star
 
@@ -241,10 +242,8 @@ def test_a_slice_taken_where_asked_is_the_one_drawn_there():
     inst, cache, rotations, _, layout = constructed(EXAMPLES / "pcb8.json", 0)
     cost = layout_cost(inst, layout)
     for seed in range(4):
-        drawn = np.random.default_rng(seed)
-        axis, at = [0, 1][int(drawn.integers(2))], drawn.random()
         rest = np.random.default_rng(seed)
-        rest.integers(2), rest.random()   # what the draw of the slice takes
+        axis, at = draw_slice(inst, layout, rest)   # what compress draws first
         (step, moves) = compress(inst, cache, rotations, layout, cost, 0.01, np.random.default_rng(seed), lambda: False)
         (asked, asked_moves) = compress(inst, cache, rotations, layout, cost, 0.01, rest, lambda: False,
                                         slice_at=(axis, at))

@@ -4,6 +4,7 @@
     V   = MLP_critic([h_1 .. h_N padded, step, best occupancy])
     stage 1: item logits = MLP_item(h_i); rotation logits = MLP_rot(h_i) (720 relative bins,
              predicted for every polygon, sampled from the chosen one's)
+    slice:   score of a compression slice = mean_i MLP_slice([h_i, how copy i lies to it])
     stage 2: [Δθ embedding, h_1 .. h_N (+ "chosen" mark), ∂F patch tokens (+ exterior / hole)]
              -> 4 self-attention blocks -> per ∂F token, logits over its `subregions` points
     log π(a) = log π_item(i) + log π_rot(k | i) + log π_place(j, s | i, k)
@@ -43,6 +44,8 @@ class ActorCritic(nn.Module):
         self.item_head = mlp([d] + [hidden] * (layers - 1) + [1], out_gain=ACTOR_OUT_GAIN)
         self.rotation_head = mlp([d] + [hidden] * (layers - 1) + [cfg.rotation_bins], out_gain=ACTOR_OUT_GAIN)
         self.critic = mlp([cfg.critic_polygons * d + cfg.scalars, *cfg.critic_hidden, 1])
+        # which slice a compression takes out (SearchConfig.prior_slices); older checkpoints have none
+        self.slice_head = mlp([d + cfg.slice_features] + [hidden] * (layers - 1) + [1]) if cfg.slice_features else None
         self.nfp_embed = PatchEmbedding(cfg)
         self.nfp_kind = nn.Embedding(2, d)        # exterior boundary / hole (free pocket)
         self.token_kind = nn.Embedding(3, d)      # rotation token / polygon / chosen polygon
@@ -138,6 +141,21 @@ class ActorCritic(nn.Module):
         h = self.represent_polygons(flat["contours"], flat["mask"], flat["scalars"])
         value = self.value(h, flat["mask"], flat["scalars"]).float().reshape(b, k)
         return {"score": value.masked_fill(~batch["option_mask"], -1e9), "value": value}
+
+
+    def slice_scores(self, batch: dict) -> dict:
+        """A score for each of a layout's candidate compression slices (`slices` (B, K, N, F):
+        `LayoutView.slice_features`, `slice_mask` (B, K) marking the real ones; the others score
+        far below): the ranking loss of the `slices` teacher (hybridnest/policy/imitation.py)."""
+        if self.slice_head is None:
+            raise ValueError("this checkpoint has no slice head (saved before it existed)")
+        h = self.represent_polygons(batch["contours"], batch["mask"], batch["scalars"])
+        slices = batch["slices"].to(h.dtype)
+        b, k, n, _ = slices.shape
+        per_copy = self.slice_head(torch.cat([h[:, None].expand(b, k, n, h.shape[-1]), slices], dim=-1)).squeeze(-1)
+        mask = batch["mask"][:, None, :].to(h.dtype)
+        score = (per_copy * mask).sum(-1).float() / mask.sum(-1).float()
+        return {"score": score.masked_fill(~batch["slice_mask"], -1e9)}
 
 
 def save_policy(model: ActorCritic, path: str | Path, extra: dict | None = None) -> None:

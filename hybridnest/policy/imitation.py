@@ -12,7 +12,9 @@ hybridnest/search/teacher.py's `store_samples`) are read back by `stored_samples
 candidates (the `ranking` teacher: several relocations per state, each with the gain it would
 make) trains the stage-1 heads to score which of them pays (a listwise loss, `imitation_loss`);
 a teacher of options (the `elites` teacher: several layouts an episode could start from, the
-best marked) trains V to rank them by the same loss.
+best marked) trains V to rank them by the same loss, and the `slices` teacher (a layout's
+candidate compression slices, each with the share of its compressions that separated) the
+slice head.
 """
 
 from __future__ import annotations
@@ -36,6 +38,8 @@ def imitation_batch(samples: list[dict]) -> dict:
     `model.candidate_scores`; the target is spread evenly over the best ones)."""
     if "options" in samples[0]:
         return option_batch(samples)
+    if "slices" in samples[0]:
+        return slice_batch(samples)
     data = observation_batch([s["obs"] for s in samples])
     if "candidates" in samples[0]:
         best = np.stack([s["best"] for s in samples])
@@ -65,6 +69,25 @@ def option_batch(samples: list[dict]) -> dict:
     return data
 
 
+def slice_batch(samples: list[dict]) -> dict:
+    """The `slices` teacher's layouts as one batch: observations, each layout's candidate slices
+    (`slices` (B, K, N, F), padded by repeats of its first, `slice_mask` marking the real ones)
+    and `target`, the share of each slice's compressions that separated, normalized over its
+    layout's slices."""
+    data = observation_batch([s["obs"] for s in samples])
+    k, n = max(len(s["separated"]) for s in samples), data["mask"].shape[1]
+    slices = np.zeros((len(samples), k, n, samples[0]["slices"].shape[-1]), np.float32)
+    target = np.zeros((len(samples), k))
+    for b, s in enumerate(samples):
+        m, copies = s["slices"].shape[:2]
+        slices[b, :, :copies] = s["slices"][np.where(np.arange(k) < m, np.arange(k), 0)]
+        target[b, :m] = s["separated"]
+    data["slices"] = torch.from_numpy(slices)
+    data["slice_mask"] = torch.from_numpy(np.arange(k)[None, :] < np.array([len(s["separated"]) for s in samples])[:, None])
+    data["target"] = torch.from_numpy(target / target.sum(axis=1, keepdims=True)).float()
+    return data
+
+
 def stored_samples(folder: str | Path, count: int) -> list[dict]:
     """The first `count` samples stored in `folder` (its shards in order, as `hybridnest teach`
     wrote them)."""
@@ -91,6 +114,8 @@ def forward(model: ActorCritic, batch: dict) -> dict:
     """The model's output an `imitation_batch` is scored on."""
     if "option_mask" in batch:
         return model.option_scores(batch)
+    if "slice_mask" in batch:
+        return model.slice_scores(batch)
     return model.candidate_scores(batch) if "candidates" in batch else model.evaluate(batch)
 
 

@@ -39,6 +39,7 @@ class ModelConfig:
     critic_hidden: tuple[int, ...] = (256, 128, 128, 128)
     critic_polygons: int = 8        # the critic flattens h_1..h_N, zero-padded to this many
     scalars: int = 2                # normalized step, best occupancy so far
+    slice_features: int = 4         # the slice head's per-copy inputs (hybridnest.env.SLICE_FEATURES; 0: none)
     residual: bool = True           # h_i = CLS_i + MLP([CLS_i, step, best]); without it the 5-layer
                                     # MLP shrank the polygons' differences ~100x and the item head
                                     # was uniform (hybridnest/policy/checkpoints/README.md)
@@ -51,7 +52,8 @@ class ModelConfig:
     @classmethod
     def from_dict(cls, d: dict) -> "ModelConfig":
         names = {f.name for f in fields(cls)}
-        d = {"residual": False, **{k: v for k, v in d.items() if k in names}}  # saved before it existed
+        # saved before they existed
+        d = {"residual": False, "slice_features": 0, **{k: v for k, v in d.items() if k in names}}
         if "critic_hidden" in d:
             d["critic_hidden"] = tuple(d["critic_hidden"])
         return cls(**d)

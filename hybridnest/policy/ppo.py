@@ -282,8 +282,9 @@ def ppo_update(model: nn.Module, optimizer: torch.optim.Optimizer, data: dict, a
 
 
 class _Evaluate(nn.Module):
-    """forward(batch) = ActorCritic.evaluate(batch) (or candidate_scores / option_scores for a
-    ranking / elites teacher's batch: imitation.forward), so DDP can wrap it."""
+    """forward(batch) = ActorCritic.evaluate(batch) (or candidate_scores / option_scores /
+    slice_scores for a ranking / elites / slices teacher's batch: imitation.forward), so DDP can
+    wrap it."""
 
     def __init__(self, core: ActorCritic):
         super().__init__()
@@ -355,10 +356,11 @@ def train(args: Args, kits: KitSource, out: Path, resume: Path | None = None, lo
         imitation = None   # past the warm start only the auxiliary loss needs the samples
     model: nn.Module = _Evaluate(core)
     if distributed:
-        # a ranking teacher's loss leaves stage 2 out of its graph, an elites teacher's both stages
+        # PPO's loss leaves the slice head out of its graph, a ranking teacher's stage 2, an elites
+        # teacher's both stages
         model = nn.parallel.DistributedDataParallel(model, device_ids=[device.index] if device.type == "cuda" else None,
-                                                    find_unused_parameters=imitation is not None and
-                                                    "target" in imitation)
+                                                    find_unused_parameters=core.slice_head is not None or
+                                                    imitation is not None and "target" in imitation)
     log_path = out.with_suffix(out.suffix + ".csv")
     if rank == 0:
         out.parent.mkdir(parents=True, exist_ok=True)

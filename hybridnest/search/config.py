@@ -26,6 +26,8 @@ class SearchConfig:
     side_ruin: float = 0.0          # share of ruins that lift every copy touching one side of the box
     compress_share: float = 0.5     # share of the time spent shrinking episodes' boxes and separating overlaps
     compress_ratio: float = 0.005   # the largest slice taken out, x the box (hybridnest/search/driver.py)
+    compress_axis: str = "uniform"  # the axis a compression shrinks: "uniform" draws; "bandit" draws each from
+                                    # the episode's record of which axis separated (Thompson sampling)
     compress_swap: float = 0.0      # compressions that first swap two large copies (lost on P8 at 0.3)
     strip_rounds: int = 30          # strip mode's separator: rounds without progress per strike (search/strip.py)
     strip_share: float = 0.85       # strip mode's compress_share: the separator is its optimizer, as in sparrow
@@ -55,6 +57,7 @@ class SearchConfig:
     prior_copies: int = 1           # which copy a relocation or a ruin picks
     prior_moves: int = 1            # a relocation's (copy, rotation) draws, both heads judging together
     prior_elites: int = 1           # which elite an episode restarts from (the critic's value)
+    prior_slices: int = 1           # where a compression takes its slice (the slice head's best of this many draws)
     prior_every: int = 100          # the prior reads the episode's layout at its start, then once it changed,
                                     # at most every this many moves
     prior_temperature: float = 0.0  # 0: take the best-scored candidate; > 0: draw one with probability
@@ -84,10 +87,12 @@ class SearchConfig:
             raise ValueError("aspect_starts and lattice_starts must be in [0, 1] and aspect_max >= 1")
         if not 0 <= cfg.policy_mix <= 1 or cfg.policy_temperature <= 0 or cfg.policy_episodes < 1:
             raise ValueError("policy_mix must be in [0, 1], policy_temperature > 0, policy_episodes >= 1")
-        if min(cfg.prior_rotations, cfg.prior_copies, cfg.prior_moves, cfg.prior_elites, cfg.prior_every,
-               cfg.elite_tournament) < 1:
-            raise ValueError("prior_rotations, prior_copies, prior_moves, prior_elites, prior_every and "
-                             "elite_tournament must be >= 1")
+        if cfg.compress_axis not in ("uniform", "bandit"):
+            raise ValueError(f"compress_axis must be 'uniform' or 'bandit', got {cfg.compress_axis!r}")
+        if min(cfg.prior_rotations, cfg.prior_copies, cfg.prior_moves, cfg.prior_elites, cfg.prior_slices,
+               cfg.prior_every, cfg.elite_tournament) < 1:
+            raise ValueError("prior_rotations, prior_copies, prior_moves, prior_elites, prior_slices, prior_every "
+                             "and elite_tournament must be >= 1")
         if not 0 <= cfg.prior_angles <= 1 or not 0 <= cfg.edge_rotation <= 1 or cfg.edge_count < 1:
             raise ValueError("prior_angles and edge_rotation must be in [0, 1], edge_count >= 1")
         if cfg.prior_temperature < 0:

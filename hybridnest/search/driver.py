@@ -30,7 +30,7 @@ from hybridnest.constants import DEBUG_CHECKS
 from hybridnest.construct import construct
 from hybridnest.lattice import box_cell, filled_cells, lattice_cells, lattice_layout, shelf_layout
 from hybridnest.instance import Instance
-from hybridnest.layout import Layout, layout_cost
+from hybridnest.layout import Layout, bounding_box, layout_cost
 from hybridnest.nfp_cache import NFPCache
 from hybridnest.verify import layout_problems
 
@@ -38,7 +38,7 @@ from .config import SearchConfig
 from .elite_buffer import EliteBuffer
 from .policy_proposals import PriorReading
 from .proposals import RotationProposal, heuristic_move, not_worse
-from .separator import compress
+from .separator import compress, draw_slice, shrinkable_axes
 from .strip import StripExplorer, compression_step, explore_strip
 
 COMPRESS_RANGE = 20.0   # compression slices are log-uniform in [compress_ratio / 20, compress_ratio]
@@ -86,6 +86,7 @@ class Episode:
     prior: PriorReading | None = None    # the learned prior's latest reading ...
     prior_of: Layout | None = None       # ... of this layout ...
     prior_at: int = 0                    # ... at this move
+    axis_record: np.ndarray = field(default_factory=lambda: np.zeros((2, 2)))   # per axis: separated, tried
 
 
 def run_worker(inst: Instance, seed: int, worker: int, budget_s: float | None, moves: int | None,
@@ -201,6 +202,22 @@ def run_worker(inst: Instance, seed: int, worker: int, budget_s: float | None, m
         cost = layout_cost(inst, layout)
         return Episode(layout, cost, cost, layout, start=start)
 
+    slices_prior = proposer is not None and cfg.prior_slices > 1 and proposer.has_slices
+
+    def slice_of(ep: Episode) -> tuple[int, float] | None:
+        """Where the episode's next compression takes its slice: the slice head's best of a few
+        draws (prior_slices), an axis by Thompson sampling on the episode's record of which axis
+        separated (compress_axis "bandit"); None: compress draws it."""
+        if slices_prior:
+            cuts = [draw_slice(inst, ep.layout, rng) for _ in range(cfg.prior_slices)]
+            return cuts[proposer.best_slice(ep.layout, cuts)] if cuts[0] is not None else None
+        if cfg.compress_axis == "bandit":
+            axes = shrinkable_axes(inst, bounding_box(inst, ep.layout))
+            if axes:
+                won, tried = ep.axis_record[axes].T
+                return axes[int(np.argmax(rng.beta(won + 1, tried - won + 1)))], float(rng.random())
+        return None
+
     def policy_step(ep: Episode, proposal) -> tuple[Layout, float] | None:
         c, rot, p = proposal
         if p is None or not np.isfinite(p.cost):
@@ -272,8 +289,11 @@ def run_worker(inst: Instance, seed: int, worker: int, budget_s: float | None, m
                                                cfg.strip_rounds, **phase)
                 else:   # shrink the episode's box by a slice, separate
                     ratio = cfg.compress_ratio * COMPRESS_RANGE ** -rng.random()
+                    cut = slice_of(ep)
                     step, made = compress(inst, cache, rotations, ep.layout, ep.cost, ratio, rng, out_of_budget,
-                                          cfg.compress_swap)
+                                          cfg.compress_swap, cut)
+                    if cut is not None:
+                        ep.axis_record[cut[0]] += (step is not None, 1)
                 spent["s"] += time.perf_counter() - started
                 spent["moves"] += made
                 if made == 0:

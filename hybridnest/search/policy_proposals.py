@@ -107,6 +107,7 @@ class PolicyProposer:
             raise ValueError(f"the policy takes at most {self.model.cfg.max_polygons} copies")
         self.inst, self.cfg = inst, cfg
         self.critic_fits = len(inst.copies) <= self.model.cfg.critic_polygons   # best_start can value it
+        self.has_slices = self.model.slice_head is not None   # best_slice can rank slices
         self.view = LayoutView(inst, allowed)
         # what `prior` pools and keys its scores by: each item's copies and allowed angles
         self.item_copies = [np.flatnonzero(np.asarray(inst.copies) == k) for k in range(len(inst.items))]
@@ -187,6 +188,22 @@ class PolicyProposer:
             value = self.model.value(h, ob["mask"], ob["scalars"])
         self.model_s += time.perf_counter() - t0
         return int(self.torch.argmax(value))
+
+    def best_slice(self, layout: Layout, cuts: list[tuple[int, float]]) -> int:
+        """Which of a compression's candidate slices (axis, position share) the slice head scores
+        best on `layout` (observed at step 0, its own occupancy as the best so far, as the `slices`
+        teacher showed it). One small pass per compression, in this process."""
+        from hybridnest.policy.actor_critic import observation_batch
+
+        occ = self.inst.total_area / layout_cost(self.inst, layout)
+        batch = observation_batch([self.view.observe(layout, 0.0, occ)])
+        batch["slices"] = self.torch.from_numpy(self.view.slice_features(layout, cuts))[None]
+        batch["slice_mask"] = self.torch.ones(1, len(cuts), dtype=self.torch.bool)
+        t0 = time.perf_counter()
+        with self.torch.no_grad():
+            score = self.model.slice_scores(batch)["score"][0]
+        self.model_s += time.perf_counter() - t0
+        return int(self.torch.argmax(score))
 
     def propose(self, cache: NFPCache, layouts: list[Layout], progress: list[float], best: list[float],
                 rng: np.random.Generator) -> list[tuple[int, float, Placement | None]]:

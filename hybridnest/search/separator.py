@@ -29,7 +29,7 @@ import numpy as np
 
 from hybridnest.constants import COLLISION_MARGIN
 from hybridnest.instance import Instance
-from hybridnest.layout import Layout, copy_boxes, layout_cost, rotated_box
+from hybridnest.layout import Layout, bounding_box, copy_boxes, layout_cost, rotated_box
 from hybridnest.nfp_cache import NFPCache
 from hybridnest.verify import _point_segment_d2, box_pairs, layout_problems
 
@@ -473,6 +473,17 @@ def shrinkable_axes(inst: Instance, box: np.ndarray) -> list[int]:
     return axes
 
 
+def draw_slice(inst: Instance, layout: Layout, rng: np.random.Generator) -> tuple[int, float] | None:
+    """Where `compress` takes its slice when not told: a random shrinkable axis and a uniform
+    position along it (as a share of the box's extent); None when no axis can shrink."""
+    axes = shrinkable_axes(inst, bounding_box(inst, layout))
+    return _draw_slice(axes, rng) if axes else None
+
+
+def _draw_slice(axes: list[int], rng: np.random.Generator) -> tuple[int, float]:
+    return axes[int(rng.integers(len(axes)))], float(rng.random())
+
+
 def swap_large(inst: Instance, layout: Layout, boxes: np.ndarray, rng: np.random.Generator) -> None:
     """Swap the poses of two large copies of different items, centre for centre (sparrow's
     disruption): a new structure for the separator to resolve. `boxes` (copy_boxes) follow."""
@@ -513,7 +524,7 @@ def compress(inst: Instance, cache: NFPCache, rotations: RotationProposal, layou
     if not axes:
         return None, 0
     if slice_at is None:
-        axis, at = axes[int(rng.integers(len(axes)))], rng.random()
+        axis, at = _draw_slice(axes, rng)
     elif slice_at[0] in axes:
         axis, at = slice_at
     else:

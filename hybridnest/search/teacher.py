@@ -41,6 +41,13 @@ by the best it reaches. The critic picks among elites where it is asked (SearchC
 trained by the listwise loss on V over them (hybridnest/policy/imitation.py), it learns which
 start pays, rather than the value of a PPO episode it was trained for so far.
 
+`slices` (issue 20, "which slice a compression takes"): layouts of the full search's best
+elites, each with SLICE_CANDIDATES slices drawn where a compression would take them and the
+share of SLICE_TRIES compressions at each that separated. Where the slice is taken decides much
+of whether a compression succeeds, and the same positions keep winning on a layout
+(scripts/separator_headroom.py --cuts); the slice head learns to rank a layout's slices
+(SearchConfig.prior_slices).
+
 `store_samples` (`hybridnest teach`) draws a teacher's samples into a folder in seeded shards, so
 a long generation runs in the background, resumes where it stopped and trains any number of
 runs (`hybridnest train --imitation-data`, read by hybridnest/policy/imitation.py's
@@ -69,8 +76,9 @@ from hybridnest.layout import Layout, copy_boxes, layout_cost
 from hybridnest.nfp_cache import NFPCache
 
 from .config import SearchConfig
-from .driver import run_worker
+from .driver import COMPRESS_RANGE, run_worker
 from .proposals import RotationProposal, draw_move, heuristic_move, not_worse, pick_copy, place_move
+from .separator import compress, draw_slice
 
 SHARD = 64               # samples a stored shard holds: what a stopped `store_samples` redoes at most
 SEARCH_TEACHER_MOVES = 4000   # moves of the search per kit whose best layout teaches (one worker; a
@@ -84,6 +92,8 @@ RANKING_WALK = 48        # ... of this many heuristic moves, from each of a kit'
 RANKING_TIE = 1e-9       # gains (relative cost) closer than this are equal
 RANKING_LOOKAHEAD = 32   # the `lookahead` teacher's heuristic moves after each draw
 ANGLE_SMOOTH = 1         # the `angles` teacher's targets: the bins within this many of a best angle
+SLICE_CANDIDATES = 8     # the `slices` teacher's candidate slices per layout ...
+SLICE_TRIES = 3          # ... each compressed this many times (the driver's ratio draws, common to all)
 ELITE_FOLLOW = 600       # the `elites` teacher's moves of the full search from each elite (an episode
                          # ends SearchConfig.episode_patience moves after its last new best)
 
@@ -299,9 +309,40 @@ def elite_samples(kits: KitSource, count: int, seed: int, improving_only: bool =
     return out
 
 
+def slice_samples(kits: KitSource, count: int, seed: int, improving_only: bool = False,
+                  moves: int = SEARCH_TEACHER_MOVES, candidates: int = SLICE_CANDIDATES,
+                  tries: int = SLICE_TRIES) -> list[dict]:
+    """`count` layouts of the full search's best elites after `moves` moves (its best layout
+    before an episode ended), each with
+    `candidates` compression slices drawn as the driver draws them and the share of `tries`
+    compressions at each that separated into a smaller layout (the `slices` teacher); every
+    slice of a layout is tried with the same ratios and random numbers. A layout is kept where
+    the shares differ (`improving_only` does not apply: every kept layout has a slice that pays)."""
+    rng = np.random.default_rng([seed, 96])
+    cfg = SearchConfig()
+    out: list[dict] = []
+    for inst, searched, cache, rotations, view in _searched_kits(kits, rng, moves, cfg, lambda: len(out) < count):
+        for occ, layout in searched.elites or [(searched.occupancy, searched.layout)]:   # none: no episode ended
+            cuts = [draw_slice(inst, layout, rng) for _ in range(candidates)]
+            if cuts[0] is None or len(out) >= count:
+                break
+            cost = layout_cost(inst, layout)
+            common = [(cfg.compress_ratio * COMPRESS_RANGE ** -rng.random(), int(rng.integers(2**31)))
+                      for _ in range(tries)]
+            separated = np.array([np.mean([compress(inst, cache, rotations, layout, cost, ratio,
+                                                    np.random.default_rng(r), lambda: False, slice_at=cut)[0]
+                                           is not None for ratio, r in common]) for cut in cuts])
+            if separated.min() < separated.max():
+                # observed as the head sees it when a compression asks (PolicyProposer.best_slice)
+                out.append({"obs": view.observe(layout, 0.0, occ), "slices": view.slice_features(layout, cuts),
+                            "cuts": cuts, "separated": separated})
+    return out
+
+
 TEACHERS = {"heuristic": heuristic_samples, "search": search_samples,   # Args.imitation_teacher
             "ranking": ranking_samples, "lookahead": partial(ranking_samples, lookahead=RANKING_LOOKAHEAD),
-            "angles": angle_samples, "elites": elite_samples}
+            "angles": angle_samples, "elites": elite_samples,
+            "slices": slice_samples}
 SEARCHING_TEACHERS = tuple(name for name, draw in TEACHERS.items()   # those whose search length is `moves`
                            if "moves" in inspect.signature(draw).parameters)
 
