@@ -20,7 +20,7 @@ from the layout; if not, where it succeeds is luck. Beside it the best axis on t
 most gaps, the cut across fewest copies): what a learned choice has to beat.
 
     python scripts/separator_headroom.py benchmarks/p4 [--kits 15] [--compressions 20] [--moves 3000] [--more 4]
-    python scripts/separator_headroom.py benchmarks/p4 --cuts 8 --compressions 6
+    python scripts/separator_headroom.py benchmarks/p4 --cuts 8 --compressions 6 [--checkpoint CKPT.pt]
 """
 
 from __future__ import annotations
@@ -39,10 +39,14 @@ sys.path.insert(0, str(ROOT))
 from hybridnest import load_instance  # noqa: E402
 from hybridnest.layout import bounding_box, copy_boxes, layout_cost, placed_rings  # noqa: E402
 from hybridnest.nfp_cache import NFPCache  # noqa: E402
+from hybridnest.policy.actor_critic import observation_batch  # noqa: E402
 from hybridnest.search import separator  # noqa: E402
 from hybridnest.search.config import SearchConfig  # noqa: E402
 from hybridnest.search.driver import COMPRESS_RANGE, run_worker  # noqa: E402
 from hybridnest.search.proposals import RotationProposal  # noqa: E402
+
+PRIOR_SLICES = 8   # the head picks among this many random positions ...
+HEAD_DRAWS = 200   # ... drawn this many times
 
 
 def compressions(inst, layout, count: int, samples: tuple[int, int], cfg: SearchConfig) -> tuple[int, int, float]:
@@ -82,13 +86,34 @@ def line_cover(inst, layout, cells: list[tuple[int, float]]) -> np.ndarray:
     return np.array(cover)
 
 
-def cut_rows(paths: list[Path], cuts: int, seeds: int, moves: int, cfg: SearchConfig) -> None:
+def head_scores(checkpoint: str, inst, layout, cells: list[tuple[int, float]]) -> np.ndarray:
+    """The slice head's score of each cell on the layout, as `prior_slices` asks it."""
+    import torch
+
+    from hybridnest.search.policy_proposals import PolicyProposer
+
+    torch.set_num_threads(1)
+    proposer = PolicyProposer(inst, checkpoint, SearchConfig(), 0)
+    occ = inst.total_area / layout_cost(inst, layout)
+    batch = observation_batch([proposer.view.observe(layout, 0.0, occ)])
+    batch["slices"] = torch.from_numpy(proposer.view.slice_features(layout, cells))[None]
+    batch["slice_mask"] = torch.ones(1, len(cells), dtype=torch.bool)
+    with torch.no_grad():
+        return proposer.model.slice_scores(batch)["score"][0].numpy()
+
+
+def cut_rows(paths: list[Path], cuts: int, seeds: int, moves: int, cfg: SearchConfig,
+             checkpoint: str | None = None) -> None:
     """The --cuts measurement: per kit, separations per position on each half of the seeds, and
     on the second half those of the positions each rule picks (ties: their mean): the best
     position and the best axis on the first half, and two rules that read only the layout, the
-    cut that runs least inside copies and the one that cuts the fewest copies' boxes."""
+    cut that runs least inside copies and the one that cuts the fewest copies' boxes. With a
+    checkpoint, its slice head's pick among PRIOR_SLICES random positions (as `prior_slices`
+    picks among its draws; the mean over HEAD_DRAWS draws), against those draws' mean."""
     half = seeds // 2
     rules = ("the first half's best position", "its best axis", "the emptiest cut", "the fewest copies cut")
+    if checkpoint:
+        rules += (f"the head's pick of {PRIOR_SLICES}",)
     totals = np.zeros(len(rules) + 2)
     print("| kit | positions | separated, first half | second half | " + " | ".join(rules) + " | hindsight |")
     print("|---|---:|---:|---:|" + "---:|" * (len(rules) + 1))
@@ -115,7 +140,12 @@ def cut_rows(paths: list[Path], cuts: int, seeds: int, moves: int, cfg: SearchCo
         spanned = np.array([((boxes[:, a] < v) & (boxes[:, 2 + a] > v)).sum() for (a, _), v in zip(cells, at)])
         cover = line_cover(inst, layout, cells)
         picks = [first == first.max(), by_axis == by_axis.max(), cover == cover.min(), spanned == spanned.min()]
-        row = [second.mean()] + [second[p].mean() for p in picks] + [second.max()]
+        row = [second.mean()] + [second[p].mean() for p in picks]
+        if checkpoint:
+            score, draws = head_scores(checkpoint, inst, layout, cells), np.random.default_rng(0)
+            drawn = [draws.choice(len(cells), PRIOR_SLICES, replace=False) for _ in range(HEAD_DRAWS)]
+            row.append(np.mean([second[d[np.argmax(score[d])]] for d in drawn]))
+        row.append(second.max())
         totals += row
         print(f"| {path.stem} | {len(cells)} | {first.mean():.1%} | " + " | ".join(f"{v:.1%}" for v in row) + " |",
               flush=True)
@@ -132,10 +162,12 @@ def main() -> None:
     ap.add_argument("--moves", type=int, default=3000)
     ap.add_argument("--more", type=int, default=4)
     ap.add_argument("--cuts", type=int, default=0, help="measure the slice's position at this many per axis")
+    ap.add_argument("--checkpoint", default=None, help="with --cuts: also score this checkpoint's slice head")
     opts = ap.parse_args()
     cfg = SearchConfig()
     if opts.cuts:
-        cut_rows(sorted(Path(opts.kits).glob("*.json"))[:opts.count], opts.cuts, opts.compressions, opts.moves, cfg)
+        cut_rows(sorted(Path(opts.kits).glob("*.json"))[:opts.count], opts.cuts, opts.compressions, opts.moves, cfg,
+                 opts.checkpoint)
         return
     default = (separator.BOX_SAMPLES, separator.FOCUS_SAMPLES)
     settings = {"as they are": default, f"x{opts.more}": (default[0] * opts.more, default[1] * opts.more)}
