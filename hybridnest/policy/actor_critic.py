@@ -142,7 +142,6 @@ class ActorCritic(nn.Module):
         value = self.value(h, flat["mask"], flat["scalars"]).float().reshape(b, k)
         return {"score": value.masked_fill(~batch["option_mask"], -1e9), "value": value}
 
-
     def slice_scores(self, batch: dict) -> dict:
         """A score for each of a layout's candidate compression slices (`slices` (B, K, N, F):
         `LayoutView.slice_features`, `slice_mask` (B, K) marking the real ones; the others score

@@ -83,7 +83,8 @@ def slice_batch(samples: list[dict]) -> dict:
         slices[b, :, :copies] = s["slices"][np.where(np.arange(k) < m, np.arange(k), 0)]
         target[b, :m] = s["separated"]
     data["slices"] = torch.from_numpy(slices)
-    data["slice_mask"] = torch.from_numpy(np.arange(k)[None, :] < np.array([len(s["separated"]) for s in samples])[:, None])
+    real = np.array([len(s["separated"]) for s in samples])
+    data["slice_mask"] = torch.from_numpy(np.arange(k)[None, :] < real[:, None])
     data["target"] = torch.from_numpy(target / target.sum(axis=1, keepdims=True)).float()
     return data
 

@@ -46,7 +46,8 @@ elites, each with SLICE_CANDIDATES slices drawn where a compression would take t
 share of SLICE_TRIES compressions at each that separated. Where the slice is taken decides much
 of whether a compression succeeds, and the same positions keep winning on a layout
 (scripts/separator_headroom.py --cuts); the slice head learns to rank a layout's slices
-(SearchConfig.prior_slices).
+(SearchConfig.prior_slices). Measured: most of that room is the axis, and a head trained on 512
+P8 layouts picks no better than a draw (hybridnest/policy/checkpoints/README.md).
 
 `store_samples` (`hybridnest teach`) draws a teacher's samples into a folder in seeded shards, so
 a long generation runs in the background, resumes where it stopped and trains any number of
@@ -313,11 +314,11 @@ def slice_samples(kits: KitSource, count: int, seed: int, improving_only: bool =
                   moves: int = SEARCH_TEACHER_MOVES, candidates: int = SLICE_CANDIDATES,
                   tries: int = SLICE_TRIES) -> list[dict]:
     """`count` layouts of the full search's best elites after `moves` moves (its best layout
-    before an episode ended), each with
-    `candidates` compression slices drawn as the driver draws them and the share of `tries`
-    compressions at each that separated into a smaller layout (the `slices` teacher); every
-    slice of a layout is tried with the same ratios and random numbers. A layout is kept where
-    the shares differ (`improving_only` does not apply: every kept layout has a slice that pays)."""
+    where no episode ended yet), each with `candidates` compression slices drawn as the driver
+    draws them and the share of `tries` compressions at each that separated into a smaller
+    layout (the `slices` teacher); every slice of a layout is tried with the same ratios and
+    random numbers. A layout is kept where the shares differ (`improving_only` does not apply:
+    every kept layout has a slice that pays)."""
     rng = np.random.default_rng([seed, 96])
     cfg = SearchConfig()
     out: list[dict] = []
