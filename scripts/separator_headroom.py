@@ -39,10 +39,10 @@ sys.path.insert(0, str(ROOT))
 from hybridnest import load_instance  # noqa: E402
 from hybridnest.layout import bounding_box, copy_boxes, layout_cost, placed_rings  # noqa: E402
 from hybridnest.nfp_cache import NFPCache  # noqa: E402
-from hybridnest.policy.actor_critic import observation_batch  # noqa: E402
 from hybridnest.search import separator  # noqa: E402
 from hybridnest.search.config import SearchConfig  # noqa: E402
 from hybridnest.search.driver import COMPRESS_RANGE, run_worker  # noqa: E402
+from hybridnest.search.policy_proposals import PolicyProposer  # noqa: E402
 from hybridnest.search.proposals import RotationProposal  # noqa: E402
 
 PRIOR_SLICES = 8   # the head picks among this many random positions ...
@@ -86,22 +86,6 @@ def line_cover(inst, layout, cells: list[tuple[int, float]]) -> np.ndarray:
     return np.array(cover)
 
 
-def head_scores(checkpoint: str, inst, layout, cells: list[tuple[int, float]]) -> np.ndarray:
-    """The slice head's score of each cell on the layout, as `prior_slices` asks it."""
-    import torch
-
-    from hybridnest.search.policy_proposals import PolicyProposer
-
-    torch.set_num_threads(1)
-    proposer = PolicyProposer(inst, checkpoint, SearchConfig(), 0)
-    occ = inst.total_area / layout_cost(inst, layout)
-    batch = observation_batch([proposer.view.observe(layout, 0.0, occ)])
-    batch["slices"] = torch.from_numpy(proposer.view.slice_features(layout, cells))[None]
-    batch["slice_mask"] = torch.ones(1, len(cells), dtype=torch.bool)
-    with torch.no_grad():
-        return proposer.model.slice_scores(batch)["score"][0].numpy()
-
-
 def cut_rows(paths: list[Path], cuts: int, seeds: int, moves: int, cfg: SearchConfig,
              checkpoint: str | None = None) -> None:
     """The --cuts measurement: per kit, separations per position on each half of the seeds, and
@@ -142,7 +126,9 @@ def cut_rows(paths: list[Path], cuts: int, seeds: int, moves: int, cfg: SearchCo
         picks = [first == first.max(), by_axis == by_axis.max(), cover == cover.min(), spanned == spanned.min()]
         row = [second.mean()] + [second[p].mean() for p in picks]
         if checkpoint:
-            score, draws = head_scores(checkpoint, inst, layout, cells), np.random.default_rng(0)
+            # scored as `prior_slices` asks the head
+            score = PolicyProposer(inst, checkpoint, cfg, 0).slice_scores(layout, cells)
+            draws = np.random.default_rng(0)
             drawn = [draws.choice(len(cells), PRIOR_SLICES, replace=False) for _ in range(HEAD_DRAWS)]
             row.append(np.mean([second[d[np.argmax(score[d])]] for d in drawn]))
         row.append(second.max())

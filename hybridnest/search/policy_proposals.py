@@ -189,10 +189,10 @@ class PolicyProposer:
         self.model_s += time.perf_counter() - t0
         return int(self.torch.argmax(value))
 
-    def best_slice(self, layout: Layout, cuts: list[tuple[int, float]]) -> int:
-        """Which of a compression's candidate slices (axis, position share) the slice head scores
-        best on `layout` (observed at step 0, its own occupancy as the best so far, as the `slices`
-        teacher showed it). One small pass per compression, in this process."""
+    def slice_scores(self, layout: Layout, cuts: list[tuple[int, float]]) -> np.ndarray:
+        """The slice head's score of each of a compression's candidate slices (axis, position
+        share) on `layout`, observed at step 0 with its own occupancy as the best so far, as the
+        `slices` teacher showed it. One small pass, in this process."""
         from hybridnest.policy.actor_critic import observation_batch
 
         occ = self.inst.total_area / layout_cost(self.inst, layout)
@@ -203,7 +203,11 @@ class PolicyProposer:
         with self.torch.no_grad():
             score = self.model.slice_scores(batch)["score"][0]
         self.model_s += time.perf_counter() - t0
-        return int(self.torch.argmax(score))
+        return score.numpy()
+
+    def best_slice(self, layout: Layout, cuts: list[tuple[int, float]]) -> int:
+        """Which of the candidate slices the slice head scores best (one pass per compression)."""
+        return int(np.argmax(self.slice_scores(layout, cuts)))
 
     def propose(self, cache: NFPCache, layouts: list[Layout], progress: list[float], best: list[float],
                 rng: np.random.Generator) -> list[tuple[int, float, Placement | None]]:
