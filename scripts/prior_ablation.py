@@ -6,7 +6,8 @@ workers' time, read from each run's solution stats (`moves`, `policy_model_s`, `
     python scripts/prior_ablation.py benchmarks/results/p4_prior_20s.csv [--reference hybridnest]
 
 A gap averages per kit over the seeds, then over the kits (as `hybridnest bench`); a kit counts
-as better or worse by that per-kit mean.
+as better or worse by that per-kit mean. Its ± is the standard error of that mean over the kits,
+the noise a race of this size carries (P8 at 60 s x 3: about 0.2 pp).
 """
 
 from __future__ import annotations
@@ -52,11 +53,12 @@ def main() -> None:
         mine = per_kit(solver)
         kits = sorted(set(mine) & set(ref))
         gaps = np.array([100 * (mine[k] - ref[k]) for k in kits])
+        error = gaps.std(ddof=1) / np.sqrt(len(kits)) if len(kits) > 1 else np.nan
         rows = [r for k in kits for r in runs[solver][k]]
         worker_s = [float(r["stats"].get("wall_s", r["wall_s"])) * int(r["workers"]) for r in rows]
         rate = np.mean([r["stats"].get("moves", np.nan) / s for r, s in zip(rows, worker_s)])
         share = np.mean([r["stats"].get("policy_model_s", 0.0) / s for r, s in zip(rows, worker_s)])
-        print(f"| {solver} | {len(kits)} | {100 * np.mean([mine[k] for k in kits]):.2f} % | {gaps.mean():+.2f} pp "
+        print(f"| {solver} | {len(kits)} | {100 * np.mean([mine[k] for k in kits]):.2f} % | {gaps.mean():+.2f} ± {error:.2f} pp "
               f"| {int((gaps > 0).sum())}/{int((gaps < 0).sum())} | {rate:.0f} | {100 * share:.1f} % |")
 
 
