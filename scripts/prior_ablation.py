@@ -58,7 +58,8 @@ def main() -> None:
         worker_s = [float(r["stats"].get("wall_s", r["wall_s"])) * int(r["workers"]) for r in rows]
         rate = np.mean([r["stats"].get("moves", np.nan) / s for r, s in zip(rows, worker_s)])
         share = np.mean([r["stats"].get("policy_model_s", 0.0) / s for r, s in zip(rows, worker_s)])
-        print(f"| {solver} | {len(kits)} | {100 * np.mean([mine[k] for k in kits]):.2f} % | {gaps.mean():+.2f} ± {error:.2f} pp "
+        print(f"| {solver} | {len(kits)} | {100 * np.mean([mine[k] for k in kits]):.2f} % "
+              f"| {gaps.mean():+.2f} ± {error:.2f} pp "
               f"| {int((gaps > 0).sum())}/{int((gaps < 0).sum())} | {rate:.0f} | {100 * share:.1f} % |")
 
 
