@@ -62,3 +62,7 @@ OCCUPANCY_DECIMALS = 6
 # Expensive invariant checks (like Rust's debug_assert!): the search verifies every accepted
 # layout exactly. Off by default; the test suite switches them on.
 DEBUG_CHECKS = os.environ.get("HYBRIDNEST_CHECKS") == "1"
+
+# Solution files of more copies than this are written without indentation: json's indenting
+# encoder is pure Python (4.4 s at 100,000 copies, against 0.4 s compact).
+INDENTED_JSON_COPIES = 2000

@@ -10,6 +10,7 @@ import math
 
 import numba
 import numpy as np
+import shapely
 from manifold3d import CrossSection, JoinType
 
 Ring = np.ndarray
@@ -47,25 +48,16 @@ def packed_rings(rings: list[Ring]) -> tuple[np.ndarray, np.ndarray]:
 
 
 def convex_hull(points: np.ndarray) -> np.ndarray:
-    """Counter-clockwise hull (Andrew's monotone chain), collinear points dropped."""
+    """Counter-clockwise hull from the lowest-x (then lowest-y) vertex, collinear points dropped
+    (GEOS's: a whole layout's hull takes every copy's vertices, 400,000 at 100,000 copies)."""
     pts = np.unique(points, axis=0)
     if len(pts) < 3:
         return pts
-
-    def half(seq):
-        out: list = []
-        for p in seq:
-            while len(out) >= 2 and _cross(out[-2], out[-1], p) <= 0:
-                out.pop()
-            out.append(p)
-        return out
-
-    lower, upper = half(pts), half(pts[::-1])
-    return np.array(lower[:-1] + upper[:-1])
-
-
-def _cross(o, a, b) -> float:
-    return (a[0] - o[0]) * (b[1] - o[1]) - (a[1] - o[1]) * (b[0] - o[0])
+    hull = shapely.convex_hull(shapely.multipoints(pts))
+    if hull.geom_type != "Polygon":   # collinear: its two ends
+        return np.array(hull.coords)
+    ring = oriented(np.array(hull.exterior.coords)[:-1], ccw=True)
+    return np.roll(ring, -int(np.lexsort((ring[:, 1], ring[:, 0]))[0]), axis=0)
 
 
 def diameter(points: np.ndarray) -> float:

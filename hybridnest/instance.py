@@ -82,9 +82,14 @@ class Instance:
         return np.array([diameter(it.outline) for it in self.items])
 
     @cached_property
+    def item_hulls(self) -> tuple[Ring, ...]:
+        """Each item's convex hull (counter-clockwise)."""
+        return tuple(convex_hull(it.outline) for it in self.items)
+
+    @cached_property
     def item_hull_areas(self) -> np.ndarray:
         """The area of each item's convex hull."""
-        return np.array([signed_area(convex_hull(it.outline)) for it in self.items])
+        return np.array([signed_area(h) for h in self.item_hulls])
 
     @cached_property   # asked for by every placement check
     def length_scale(self) -> float:

@@ -7,7 +7,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from .constants import BOX_MEMO
-from .geometry import min_area_rect_angle, rotate, rotation_matrix
+from .geometry import convex_hull, min_area_rect_angle, rotate, rotation_matrix
 from .instance import Instance
 from .panel import panel_cost, panel_size
 
@@ -86,24 +86,43 @@ def rotated_whole(inst: Instance, layout: Layout, degrees: float) -> Layout:
     return Layout((layout.rotation + degrees) % 360.0, layout.translation @ m.T)
 
 
+def layout_hull(inst: Instance, layout: Layout) -> np.ndarray:
+    """The convex hull of the placed outlines: every copy's item hull turned and moved at once
+    (vectorized per item, for 100,000 copies as for 4)."""
+    pts = []
+    for k, hull in enumerate(inst.item_hulls):
+        cs = np.flatnonzero(inst.copies_array == k)
+        turn = np.radians(layout.rotation[cs])[:, None]
+        cos, sin = np.cos(turn), np.sin(turn)
+        x = cos * hull[:, 0] - sin * hull[:, 1] + layout.translation[cs, :1]
+        y = sin * hull[:, 0] + cos * hull[:, 1] + layout.translation[cs, 1:]
+        pts.append(np.column_stack([x.ravel(), y.ravel()]))
+    return convex_hull(np.vstack(pts))
+
+
 def best_whole_rotation(inst: Instance, layout: Layout) -> Layout:
     """Turn the whole layout to (near) its minimum-area enclosing rectangle (rotating calipers on
     the hull of all outlines), snapped to the rotation grid, when every item rotates freely.
-    Returns the input when no grid angle improves it."""
+    Returns the input when no grid angle improves it. A turn's cost is read off the turned hull:
+    its box is the turned layout's."""
     if not inst.free_rotation() or inst.panel.height is not None:   # strip mode: never turned
         return layout
-    pts = np.vstack([placed_rings(inst, layout, c)[0] for c in range(len(layout.rotation))])
+    hull = layout_hull(inst, layout)
+
+    def turned_cost(degrees: float) -> float:
+        w, h = np.ptp(rotate(hull, degrees), axis=0)
+        return float(panel_cost(inst.panel, inst.margin, w, h, inst.length_scale))
+
     step = 360.0 / inst.rotation_bins
-    target = min_area_rect_angle(pts)
-    best, best_cost = layout, layout_cost(inst, layout)
+    target = min_area_rect_angle(hull)
+    best, best_cost = 0.0, turned_cost(0.0)
     for quarter in (0.0, 90.0, 180.0, 270.0):
         base = round((target + quarter) / step) * step
         for d in (-step, 0.0, step):
-            cand = rotated_whole(inst, layout, base + d)
-            cost = layout_cost(inst, cand)
+            cost = turned_cost(base + d)
             if cost < best_cost * (1 - 1e-12):
-                best, best_cost = cand, cost
-    return best
+                best, best_cost = base + d, cost
+    return layout if best == 0.0 else rotated_whole(inst, layout, best)
 
 
 def normalized(inst: Instance, layout: Layout) -> Layout:

@@ -14,7 +14,7 @@ from typing import Any
 
 import numpy as np
 
-from .constants import OCCUPANCY_DECIMALS
+from .constants import INDENTED_JSON_COPIES, OCCUPANCY_DECIMALS
 from .errors import InputError, SolutionMismatch
 from .instance import Instance
 from .layout import Layout, bounding_box, normalized, occupancy, panel_dims
@@ -61,7 +61,8 @@ class Solution:
                 "placements": self.placements, "stats": self.stats}
 
     def to_json(self) -> str:
-        return json.dumps(self.to_dict(), indent=1)
+        indent = 1 if len(self.layout.rotation) <= INDENTED_JSON_COPIES else None
+        return json.dumps(self.to_dict(), indent=indent)
 
     def to_svg(self) -> str:
         from .render import layout_svg

@@ -44,6 +44,33 @@ def test_hull_edge_angles_lay_the_longest_hull_edges_flat(seed, count):
         assert np.isclose(np.abs(edges[along]).max(axis=1), lengths[i // 4]).any()
 
 
+@settings(max_examples=40, deadline=None)
+@given(st.integers(0, 10**6), st.integers(3, 60))
+def test_convex_hull_is_convex_counter_clockwise_and_holds_every_point(seed, n):
+    from hybridnest.geometry import signed_area
+
+    points = np.round(np.random.default_rng(seed).normal(size=(n, 2)), 1)   # rounded: repeats, collinear runs
+    hull = convex_hull(points)
+    if len(hull) < 3:
+        return
+    edges = np.roll(hull, -1, axis=0) - hull
+    turns = edges[:, 0] * np.roll(edges, -1, axis=0)[:, 1] - edges[:, 1] * np.roll(edges, -1, axis=0)[:, 0]
+    assert (turns > 0).all()   # strictly convex, counter-clockwise: no collinear vertex kept
+    assert tuple(hull[0]) == min(map(tuple, points))   # starts at the lowest-x (then lowest-y) point
+    inside = [(edges[:, 0] * (p[1] - hull[:, 1]) - edges[:, 1] * (p[0] - hull[:, 0]) >= -1e-9).all() for p in points]
+    assert all(inside) and signed_area(hull) > 0
+
+
+def test_layout_hull_is_the_hull_of_the_placed_outlines():
+    from hybridnest.layout import layout_hull, placed_rings
+
+    inst = load_instance(EXAMPLES / "pcb8.json")
+    rng = np.random.default_rng(3)
+    lay = Layout(rng.uniform(0, 360, len(inst.copies)), rng.uniform(0, 100, (len(inst.copies), 2)))
+    placed = np.vstack([placed_rings(inst, lay, c)[0] for c in range(len(inst.copies))])
+    assert np.allclose(layout_hull(inst, lay), convex_hull(placed), atol=1e-9)
+
+
 def test_edge_rotations_draw_only_hull_edge_angles():
     inst = load_instance(EXAMPLES / "pcb8.json")
     rotations = RotationProposal(inst, SearchConfig(keep_rotation=0, nudge_rotation=0, aligned_rotation=0,

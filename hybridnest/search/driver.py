@@ -152,13 +152,18 @@ def run_worker(inst: Instance, seed: int, worker: int, budget_s: float | None, m
         """Each item's copies on a lattice along its own axes (some cells with smaller items'
         copies in their pockets), the blocks in shelves at the width of least panel cost:
         worker 0's first from all of an item's cells, the others from a random subset of them
-        (other block shapes)."""
+        (other block shapes). None when the budget ends first (an item's cells cost NFPs: on
+        outlines of thousands of vertices a second each)."""
         options = []
         for k, it in enumerate(inst.items):
             axes = rotations.aligned[k][:2]
             if k not in cells:
+                if out_of_budget():
+                    return None
                 own = (lattice_cells(inst, cache, k, axes) if it.quantity > 1 else []) + \
                     [box_cell(inst, k, r) for r in axes]
+                if out_of_budget():
+                    return None
                 cells[k] = filled_cells(inst, cache, own, rotations.aligned) + own
             some = rng.permutation(len(cells[k]))[:int(rng.integers(1, len(cells[k]) + 1))]
             options.append(cells[k] if res.episodes == 0 and worker == 0 else [cells[k][i] for i in some])

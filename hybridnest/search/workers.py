@@ -45,29 +45,37 @@ class Shared:
     def status_files(self):
         return sorted(self.folder.glob("status_*.pkl"))
 
+    def handed_out(self) -> tuple[float, float]:
+        """(occupancy, seconds it took) of the best layout handed out so far; (-1, 0) before any."""
+        try:
+            occupancy, took = map(float, (self.folder / "anytime.best").read_text().split())
+        except (OSError, ValueError):
+            return -1.0, 0.0
+        return occupancy, took
+
 
 def finished_solution(inst: Instance, layout: Layout, stats: dict) -> Solution:
     """The layout turned to its best whole rotation and moved to the origin."""
     return make_solution(inst, best_whole_rotation(inst, layout), stats)
 
 
-def offer_anytime(shared: Shared, inst: Instance, res: WorkerResult, stats: dict) -> bool:
-    """Write `res` to the anytime file if it beats what is there; verified, atomic, locked.
-    Without an anytime file it only does the work (`worker_main` times it once)."""
-    if shared.out_json is None:
-        finished_solution(inst, res.layout, stats).problems()
-        return False
+def offer_anytime(shared: Shared, inst: Instance, res: WorkerResult, stats: dict) -> float:
+    """Hand `res` out if it beats the best so far: turned, verified and, with an anytime file,
+    written (atomic, locked). Returns what a hand-out takes: timed here when this one went out,
+    else as the last one was timed, so that a worker whose offers lose knows it too."""
+    started = time.monotonic()
+    sol = finished_solution(inst, res.layout, stats)
     with open(shared.folder / "anytime.lock", "a+") as lock:
         fcntl.flock(lock, fcntl.LOCK_EX)
-        marker = shared.folder / "anytime.best"
-        have = float(marker.read_text()) if marker.exists() else -1.0
-        sol = finished_solution(inst, res.layout, stats)
+        have, took = shared.handed_out()
         if sol.occupancy <= have or sol.problems():
-            return False
-        write_atomic(shared.out_json, sol.to_json())
-        write_atomic(shared.out_json.with_suffix(".svg"), sol.to_svg())
-        marker.write_text(repr(sol.occupancy))
-        return True
+            return max(took, time.monotonic() - started)
+        if shared.out_json is not None:
+            write_atomic(shared.out_json, sol.to_json())
+            write_atomic(shared.out_json.with_suffix(".svg"), sol.to_svg())
+        took = time.monotonic() - started
+        write_atomic(shared.folder / "anytime.best", f"{sol.occupancy!r} {took!r}")
+        return took
 
 
 def _read_pickle(path: Path):
@@ -82,7 +90,7 @@ def worker_main(inst: Instance, seed: int, worker: int, ends_at: float | None, m
                 stop: threading.Event | None = None) -> WorkerResult:
     """One worker, searching until the wall-clock time `ends_at` (time.time(); None: `moves`
     decides), so the time it took to start counts against the budget. It stops early by what
-    handing out its best layout takes (turned, verified and written: measured on its anytime
+    handing out a best layout takes (turned, verified and written: timed on the workers'
     offers), so that the parent's last steps fit the budget too. In a child process (no `stop`
     given) SIGINT ends it gracefully; in the calling process the caller owns the signals and
     sets `stop`."""
@@ -100,6 +108,7 @@ def worker_main(inst: Instance, seed: int, worker: int, ends_at: float | None, m
             last_poll[0] = now
             if shared.stop_file.exists():
                 stop.set()
+            finish_s[0] = max(finish_s[0], shared.handed_out()[1])   # another worker's hand-out
         return stop.is_set()
 
     def on_tick(res: WorkerResult) -> list:
@@ -107,9 +116,8 @@ def worker_main(inst: Instance, seed: int, worker: int, ends_at: float | None, m
                            pickle.dumps({"occupancy": res.occupancy, "moves": res.moves,
                                          "wall_s": res.wall_s, "elites": res.elites if shared.share else []}))
         if res.occupancy > written[0] and (shared.out_json is not None or not finish_s[0]):
-            started = time.monotonic()
-            offer_anytime(shared, inst, res, {**stats, "moves": res.moves, "wall_s": res.wall_s})
-            finish_s[0] = max(finish_s[0], time.monotonic() - started)
+            took = offer_anytime(shared, inst, res, {**stats, "moves": res.moves, "wall_s": res.wall_s})
+            finish_s[0] = max(finish_s[0], took)
             written[0] = res.occupancy
         if not shared.share:
             return []
@@ -120,8 +128,10 @@ def worker_main(inst: Instance, seed: int, worker: int, ends_at: float | None, m
                 incoming += d["elites"] if d else []
         return incoming
 
+    # two hand-outs: an offer may start just before the worker stops, and the parent's own
+    # hand-out of the best layout follows
     return run_worker(inst, seed, worker, budget_s, moves, cfg, warm,
-                      Hooks(should_stop, on_tick, inference, reserve_s=lambda: finish_s[0]))
+                      Hooks(should_stop, on_tick, inference, reserve_s=lambda: 2 * finish_s[0]))
 
 
 def progress_of(shared: Shared) -> tuple[float, int]:
