@@ -1,0 +1,123 @@
+"""Write the held-out tier benchmarks/heldout/ (deterministic, seed 2031): kits of the kinds a
+user sends that no benchmark tier holds and nothing was tuned on. Read it to check that a
+change holds beyond the tiers it was measured on; never tune on it.
+
+- boards: 48 and 96 copies of 1-3 board types, some of kinds no other tier has (T boards,
+  chamfered corners, hexagons, boards with a tab), 1-3 mm spacing;
+- natural: 48 and 96 copies of 2-4 dataset test-split outlines not in any P4, P8 or Q kit, with
+  spacing;
+- mixed: 4-8 distinct test-split outlines in 1-3 copies each, with spacing.
+
+    hybridnest dataset build --out data/polygons.npz
+    python scripts/make_heldout.py data/polygons.npz [--out benchmarks/heldout]
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import sys
+from pathlib import Path
+
+import numpy as np
+
+ROOT = Path(__file__).resolve().parent.parent
+sys.path.insert(0, str(ROOT))
+sys.path.insert(0, str(ROOT / "scripts"))
+from hybridnest.dataset import PolygonDataset  # noqa: E402
+from make_orders import board  # noqa: E402
+
+SEED = 2031
+BOARD_COPIES = (48, 96, 96)
+NATURAL_COPIES = (48, 96, 96)
+MIXED_DISTINCT = (4, 6, 8)
+BOARD_SPACINGS = (1.0, 2.0, 3.0)
+NATURAL_SPACINGS = (0.1, 0.25, 0.5)
+SIZE = 10.0
+MIN_VERTICES = 12
+NEW_KINDS = ("t", "chamfered", "hexagon", "tab")
+OLD_KINDS = ("rounded", "round", "l", "u", "notched", "cutout")
+
+
+def new_board(kind: str, rng: np.random.Generator) -> dict:
+    """A board of a kind the order tier does not draw, lower-left near the origin, in mm."""
+    w, h = (float(v) for v in np.round(rng.uniform(25, 70, 2), 1))
+    w, h = max(w, h), min(w, h)
+    t = round(float(rng.uniform(0.3, 0.45)) * h, 1)
+    if kind == "t":     # a wide top bar on a narrow stem
+        a, b = round((w - t) / 2, 1), round((w + t) / 2, 1)
+        outline = [[a, 0], [b, 0], [b, h - t], [w, h - t], [w, h], [0, h], [0, h - t], [a, h - t]]
+    elif kind == "chamfered":   # two corners cut at 45 degrees
+        c = round(0.3 * h, 1)
+        outline = [[c, 0], [w, 0], [w, h - c], [w - c, h], [0, h], [0, c]]
+    elif kind == "hexagon":
+        r = h / 2
+        outline = [[round(r + r * math.cos(k * math.pi / 3), 4), round(r + r * math.sin(k * math.pi / 3), 4)]
+                   for k in range(6)]
+    else:               # a rectangle with a connector tab on one short side
+        d = round(0.4 * h, 1)
+        y0 = round((h - d) / 2, 1)
+        outline = [[0, 0], [w, 0], [w, y0], [w + t, y0], [w + t, y0 + d], [w, y0 + d], [w, h], [0, h]]
+    return {"outline": outline}
+
+
+def boards(copies: int, rng: np.random.Generator, index: int) -> dict:
+    types = int(rng.integers(1, 4))
+    kinds = [str(rng.choice(NEW_KINDS))] + [str(k) for k in rng.choice(NEW_KINDS + OLD_KINDS, size=types - 1)]
+    counts = 2 + rng.multinomial(copies - 2 * types, np.full(types, 1 / types))
+    items = [{"id": f"{kind}{k}", **(new_board(kind, rng) if kind in NEW_KINDS else board(kind, rng)),
+              "quantity": int(n)} for k, (kind, n) in enumerate(zip(kinds, counts))]
+    return {"name": f"boards_{index:02d}_{copies}", "units": "mm",
+            "spacing": float(rng.choice(BOARD_SPACINGS)), "items": items}
+
+
+def used_outlines() -> set:
+    """Every outline of the committed P4, P8 and Q kits, as a hashable key."""
+    return {json.dumps(it["outline"]) for tier in ("p4", "p8", "q")
+            for kit in (ROOT / "benchmarks" / tier).glob("*.json") for it in json.loads(kit.read_text())["items"]}
+
+
+def fresh_kit(d: PolygonDataset, rng: np.random.Generator, n: int, used: set, name: str):
+    while True:
+        inst = d.sample_kit(rng, "test", n, min_vertices=MIN_VERTICES, size=SIZE, name=name)
+        if not any(json.dumps(it.outline.tolist()) in used for it in inst.items):
+            return inst
+
+
+def natural(d: PolygonDataset, copies: int, rng: np.random.Generator, index: int, used: set) -> dict:
+    name = f"natural_{index:02d}_{copies}"
+    inst = fresh_kit(d, rng, int(rng.integers(2, 5)), used, name)
+    n = len(inst.items)
+    counts = 2 + rng.multinomial(copies - 2 * n, np.full(n, 1 / n))
+    return {"name": name, "units": "", "spacing": float(rng.choice(NATURAL_SPACINGS)),
+            "items": [{"id": it.id, "outline": it.outline.tolist(), "quantity": int(q)}
+                      for it, q in zip(inst.items, counts)]}
+
+
+def mixed(d: PolygonDataset, distinct: int, rng: np.random.Generator, index: int, used: set) -> dict:
+    name = f"mixed_{index:02d}_{distinct}"
+    inst = fresh_kit(d, rng, distinct, used, name)
+    return {"name": name, "units": "", "spacing": float(rng.choice(NATURAL_SPACINGS)),
+            "items": [{"id": it.id, "outline": it.outline.tolist(), "quantity": int(rng.integers(1, 4))}
+                      for it in inst.items]}
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("npz")
+    ap.add_argument("--out", default=str(ROOT / "benchmarks" / "heldout"))
+    args = ap.parse_args()
+    d, out, used = PolygonDataset(args.npz), Path(args.out), used_outlines()
+    out.mkdir(parents=True, exist_ok=True)
+    rng = np.random.default_rng(SEED)
+    kits = ([boards(c, rng, i) for i, c in enumerate(BOARD_COPIES)]
+            + [natural(d, c, rng, i, used) for i, c in enumerate(NATURAL_COPIES)]
+            + [mixed(d, n, rng, i, used) for i, n in enumerate(MIXED_DISTINCT)])
+    for kit in kits:
+        (out / f"{kit['name']}.json").write_text(json.dumps(kit) + "\n")
+        print(kit["name"], kit["spacing"], [(it["id"], it.get("quantity", 1)) for it in kit["items"]])
+
+
+if __name__ == "__main__":
+    main()
