@@ -108,7 +108,12 @@ def main() -> None:
     ap.add_argument("npz")
     ap.add_argument("--out", default=str(ROOT / "benchmarks" / "heldout"))
     args = ap.parse_args()
-    d, out, used = PolygonDataset(args.npz), Path(args.out), used_outlines()
+    write_kits(args.npz, Path(args.out))
+
+
+def write_kits(npz: str, out: Path) -> None:
+    """The tier's nine kits, drawn from the dataset at `npz`, as instance JSON in `out`."""
+    d, used = PolygonDataset(npz), used_outlines()
     out.mkdir(parents=True, exist_ok=True)
     rng = np.random.default_rng(SEED)
     kits = ([boards(c, rng, i) for i, c in enumerate(BOARD_COPIES)]

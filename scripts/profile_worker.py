@@ -29,7 +29,7 @@ def main() -> None:
     ap.add_argument("--top", type=int, default=25)
     args = ap.parse_args()
     inst = load_instance(args.kit)
-    run_worker(inst, args.seed, 0, 2.0, None, SearchConfig())   # numba's compiles and caches out of the reading
+    run_worker(inst, args.seed, 0, min(args.budget, 2.0), None, SearchConfig())   # numba's caches out of the reading
     profile = cProfile.Profile()
     t0 = time.perf_counter()
     profile.enable()

@@ -130,3 +130,15 @@ def test_portfolio_headroom_scores_each_seeds_pick_on_the_other_seed(tmp_path):
     assert h["kits"] == 2 and h["oracle"] == pytest.approx(0.0, abs=1e-9)
     assert (h["oracle_better"], h["oracle_worse"], h["agree"]) == (2, 1, 0.5)
     assert h["gap"]["relocate"] == pytest.approx(0.25) and (h["better"]["relocate"], h["worse"]["relocate"]) == (1, 1)
+
+
+def test_worker_profile_covers_the_worker():
+    """scripts/profile_worker.py reads the whole worker: run_worker's inclusive share is its wall
+    time, and every share lies in 0-100 %."""
+    script = Path(__file__).resolve().parent.parent / "scripts" / "profile_worker.py"
+    p = subprocess.run([sys.executable, str(script), str(EXAMPLES / "pcb4.json"), "--budget", "1", "--top", "8"],
+                       capture_output=True, text=True)
+    assert p.returncode == 0, p.stderr
+    rows = [line.split() for line in p.stdout.splitlines()[2:]]
+    assert len(rows) == 8 and rows[0][3] == "run_worker" and float(rows[0][0].rstrip("%")) >= 90
+    assert all(0 <= float(r[1].rstrip("%")) <= float(r[0].rstrip("%")) <= 101 for r in rows)

@@ -83,3 +83,37 @@ def test_real_data_if_installed():
     assert report.stages["read"] == 300 and report.stages["kept"] > 50
     assert np.diff(arrays["offsets"]).max() <= dataset.MAX_VERTICES
     assert math.isfinite(float(arrays["coords"].sum()))
+
+
+def test_heldout_kits_are_fresh_test_split_kits_and_deterministic(tmp_path):
+    """scripts/make_heldout.py: the kits it promises, loadable, from the test split only, the
+    same on every run."""
+    import importlib.util
+    import json
+    from pathlib import Path
+
+    from hybridnest.instance import load_instance
+
+    sources = [src(star(20 + k % 60, 10 + k), 1.1 * k - 170, 0.5 * k - 75, index=k) for k in range(300)]
+    arrays, report = build(sources)
+    npz = tmp_path / "p.npz"
+    dataset.write(arrays, report, npz)
+    script = Path(__file__).resolve().parent.parent / "scripts" / "make_heldout.py"
+    spec = importlib.util.spec_from_file_location("make_heldout", script)
+    heldout = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(heldout)
+    test_ids = {f"p{k}" for k in dataset.PolygonDataset(npz).indices("test").tolist()}
+    docs = []
+    for out in (tmp_path / "a", tmp_path / "b"):
+        heldout.write_kits(str(npz), out)
+        docs.append({f.name: f.read_text() for f in sorted(out.glob("*.json"))})
+    assert docs[0] == docs[1] and len(docs[0]) == 9
+    for name, text in docs[0].items():
+        kit, inst = json.loads(text), load_instance(tmp_path / "a" / name)
+        copies = int(name.split("_")[-1].split(".")[0])
+        if name.startswith(("boards", "natural")):
+            assert len(inst.copies) == copies and kit["spacing"] > 0
+        if name.startswith(("natural", "mixed")):
+            assert {it["id"] for it in kit["items"]} <= test_ids
+        if name.startswith("mixed"):
+            assert len(kit["items"]) == copies and all(1 <= it["quantity"] <= 3 for it in kit["items"])
