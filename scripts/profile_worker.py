@@ -16,9 +16,13 @@ import time
 from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parent.parent))
+import hybridnest  # noqa: E402
 from hybridnest.instance import load_instance  # noqa: E402
 from hybridnest.search.config import SearchConfig  # noqa: E402
 from hybridnest.search.driver import run_worker  # noqa: E402
+
+
+PACKAGE = Path(hybridnest.__file__).resolve().parent
 
 
 def main() -> None:
@@ -39,11 +43,11 @@ def main() -> None:
     print(f"{inst.name}: {res.moves} moves in {wall:.1f} s ({res.moves / wall:.0f}/s), "
           f"{res.nfps} NFPs computed, occupancy {100 * res.occupancy:.2f} %")
     stats = pstats.Stats(profile).stats   # (file, line, name) -> (calls, prim calls, own s, inclusive s, callers)
-    ours = [(key, v) for key, v in stats.items() if "hybridnest" in key[0]]
+    ours = [(key, v) for key, v in stats.items() if Path(key[0]).resolve().is_relative_to(PACKAGE)]
     ours.sort(key=lambda kv: -kv[1][3])
     print(f"{'inclusive':>9} {'own':>6} {'calls':>9}  function")
     for (path, line, name), (_, calls, own, inclusive, _) in ours[:args.top]:
-        where = Path(path).relative_to(Path(path).parents[1]) if "search" in path else Path(path).name
+        where = Path(path).resolve().relative_to(PACKAGE)
         print(f"{100 * inclusive / wall:8.1f}% {100 * own / wall:5.1f}% {calls:9d}  {name} ({where}:{line})")
 
 

@@ -1,6 +1,9 @@
 """The dataset's preprocessing rules on small synthetic rings, the split, the loader."""
 
+import importlib.util
+import json
 import math
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -9,6 +12,7 @@ from conftest import star
 from hybridnest import dataset
 from hybridnest.dataset import Source, build, clean_polygon, split_of
 from hybridnest.geometry import rotate, signed_area
+from hybridnest.instance import load_instance
 
 
 def src(points, lon, lat, res="f", index=0):
@@ -88,12 +92,6 @@ def test_real_data_if_installed():
 def test_heldout_kits_are_fresh_test_split_kits_and_deterministic(tmp_path):
     """scripts/make_heldout.py: the kits it promises, loadable, from the test split only, the
     same on every run."""
-    import importlib.util
-    import json
-    from pathlib import Path
-
-    from hybridnest.instance import load_instance
-
     sources = [src(star(20 + k % 60, 10 + k), 1.1 * k - 170, 0.5 * k - 75, index=k) for k in range(300)]
     arrays, report = build(sources)
     npz = tmp_path / "p.npz"
