@@ -16,7 +16,9 @@ from pathlib import Path
 import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parent.parent))
+sys.path.insert(0, str(Path(__file__).resolve().parent))
 from hybridnest.dataset import PolygonDataset  # noqa: E402
+from make_orders import split_copies  # noqa: E402
 
 TIERS = {"p4": 4, "p8": 8}
 KITS = 15
@@ -53,7 +55,7 @@ def main() -> None:
         inst = d.sample_kit(rng, "test", int(rng.integers(Q_DISTINCT[0], Q_DISTINCT[1] + 1)),
                             min_vertices=MIN_VERTICES, size=SIZE, name=name)
         total = int(rng.integers(Q_COPIES[0], Q_COPIES[1] + 1))
-        counts = 1 + rng.multinomial(total - len(inst.items), np.ones(len(inst.items)) / len(inst.items))
+        counts = split_copies(total, len(inst.items), rng, least=1)
         doc = {"name": name, "units": "", "spacing": float(rng.choice(Q_SPACINGS)),
                "items": [{"id": it.id, "outline": it.outline.tolist(), "quantity": int(q)}
                          for it, q in zip(inst.items, counts)]}

@@ -26,7 +26,7 @@ ROOT = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(ROOT))
 sys.path.insert(0, str(ROOT / "scripts"))
 from hybridnest.dataset import PolygonDataset  # noqa: E402
-from make_orders import board  # noqa: E402
+from make_orders import board, board_size, split_copies  # noqa: E402
 
 SEED = 2031
 BOARD_COPIES = (48, 96, 96)
@@ -42,9 +42,7 @@ OLD_KINDS = ("rounded", "round", "l", "u", "notched", "cutout")
 
 def new_board(kind: str, rng: np.random.Generator) -> dict:
     """A board of a kind the order tier does not draw, lower-left near the origin, in mm."""
-    w, h = (float(v) for v in np.round(rng.uniform(25, 70, 2), 1))
-    w, h = max(w, h), min(w, h)
-    t = round(float(rng.uniform(0.3, 0.45)) * h, 1)
+    w, h, t = board_size(rng, 25, 70)
     if kind == "t":     # a wide top bar on a narrow stem
         a, b = round((w - t) / 2, 1), round((w + t) / 2, 1)
         outline = [[a, 0], [b, 0], [b, h - t], [w, h - t], [w, h], [0, h], [0, h - t], [a, h - t]]
@@ -65,7 +63,7 @@ def new_board(kind: str, rng: np.random.Generator) -> dict:
 def boards(copies: int, rng: np.random.Generator, index: int) -> dict:
     types = int(rng.integers(1, 4))
     kinds = [str(rng.choice(NEW_KINDS))] + [str(k) for k in rng.choice(NEW_KINDS + OLD_KINDS, size=types - 1)]
-    counts = 2 + rng.multinomial(copies - 2 * types, np.full(types, 1 / types))
+    counts = split_copies(copies, types, rng)
     items = [{"id": f"{kind}{k}", **(new_board(kind, rng) if kind in NEW_KINDS else board(kind, rng)),
               "quantity": int(n)} for k, (kind, n) in enumerate(zip(kinds, counts))]
     return {"name": f"boards_{index:02d}_{copies}", "units": "mm",
@@ -88,8 +86,7 @@ def fresh_kit(d: PolygonDataset, rng: np.random.Generator, n: int, used: set, na
 def natural(d: PolygonDataset, copies: int, rng: np.random.Generator, index: int, used: set) -> dict:
     name = f"natural_{index:02d}_{copies}"
     inst = fresh_kit(d, rng, int(rng.integers(2, 5)), used, name)
-    n = len(inst.items)
-    counts = 2 + rng.multinomial(copies - 2 * n, np.full(n, 1 / n))
+    counts = split_copies(copies, len(inst.items), rng)
     return {"name": name, "units": "", "spacing": float(rng.choice(NATURAL_SPACINGS)),
             "items": [{"id": it.id, "outline": it.outline.tolist(), "quantity": int(q)}
                       for it, q in zip(inst.items, counts)]}

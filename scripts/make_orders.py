@@ -32,11 +32,22 @@ NATURAL_SPACINGS = (0.25, 0.5)
 KINDS = ("rounded", "round", "l", "u", "notched", "cutout")
 
 
+def board_size(rng: np.random.Generator, lo: float, hi: float) -> tuple[float, float, float]:
+    """A board's width >= height, each drawn in [lo, hi] mm, and a strip width t for its arms,
+    notches and frames (0.3-0.45 of the height), all to 0.1 mm."""
+    w, h = (float(v) for v in np.round(rng.uniform(lo, hi, 2), 1))
+    w, h = max(w, h), min(w, h)
+    return w, h, round(float(rng.uniform(0.3, 0.45)) * h, 1)
+
+
+def split_copies(copies: int, types: int, rng: np.random.Generator, least: int = 2) -> np.ndarray:
+    """`copies` split among `types`: each at least `least`, the rest multinomial."""
+    return least + rng.multinomial(copies - least * types, np.full(types, 1 / types))
+
+
 def board(kind: str, rng: np.random.Generator) -> dict:
     """One board type: outline (and holes) in mm, lower-left near the origin."""
-    w, h = (float(v) for v in np.round(rng.uniform(20, 80, 2), 1))
-    w, h = max(w, h), min(w, h)
-    t = round(float(rng.uniform(0.3, 0.45)) * h, 1)
+    w, h, t = board_size(rng, 20, 80)
     if kind == "rounded":
         return {"outline": rounded_rect(w, h, round(float(rng.uniform(1, 4)), 1))}
     if kind == "round":
@@ -55,7 +66,7 @@ def board(kind: str, rng: np.random.Generator) -> dict:
 def order(copies: int, rng: np.random.Generator, index: int) -> dict:
     types = int(rng.integers(1, 5))
     kinds = rng.choice(KINDS, size=types, replace=False)
-    counts = 2 + rng.multinomial(copies - 2 * types, np.full(types, 1 / types))
+    counts = split_copies(copies, types, rng)
     items = [{"id": f"{kind}{k}", **board(str(kind), rng), "quantity": int(n)}
              for k, (kind, n) in enumerate(zip(kinds, counts))]
     return {"name": f"order_{index:02d}_{copies}", "units": "mm", "spacing": SPACING, "items": items}
@@ -66,7 +77,7 @@ def natural(copies: int, rng: np.random.Generator, index: int) -> dict:
                 for it in json.loads(kit.read_text())["items"]]
     types = int(rng.integers(2, 5))
     picked = rng.choice(len(outlines), size=types, replace=False)
-    counts = 2 + rng.multinomial(copies - 2 * types, np.full(types, 1 / types))
+    counts = split_copies(copies, types, rng)
     items = [{"id": f"natural{k}", "outline": outlines[int(i)], "quantity": int(n)}
              for k, (i, n) in enumerate(zip(picked, counts))]
     return {"name": f"natural_{index:02d}_{copies}", "units": "", "spacing": float(rng.choice(NATURAL_SPACINGS)),
