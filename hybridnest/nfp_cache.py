@@ -9,15 +9,17 @@ keep the true outlines `spacing` apart.
 
 from __future__ import annotations
 
+import math
 import time
 from collections import OrderedDict
 from typing import NamedTuple
 
+import numba
 import numpy as np
 import shapely
 
 from .constants import CLIPPER_RANGE, COLLISION_MARGIN, DENSE_OUTLINE, DENSE_TOLERANCE, ORIENTED_NFPS, PACKED_NFPS
-from .geometry import Ring, diameter, offset_polygon, oriented, rotate, signed_area
+from .geometry import Ring, diameter, offset_polygon, oriented, packed_rings, signed_area
 from .instance import Instance
 from .nfp import Shape, no_fit_polygon
 
@@ -48,6 +50,32 @@ class OrientedNFP(NamedTuple):
     box: np.ndarray
 
 
+class _StoredNFP(NamedTuple):
+    """NFP(A, R_rel B) as the kernels read it: vertices of all rings, each ring's (start, end)
+    in them and each vertex's successor on its ring."""
+    pts: np.ndarray
+    spans: list[tuple[int, int]]
+    nxt: np.ndarray
+
+
+@numba.njit(cache=True)
+def _turned(pts, nxt, radians, sign):
+    """`pts` turned by `radians` and scaled by `sign` (±1), their edges (x0, y0, x1, y1; each
+    vertex to nxt of it) and their box: an OrientedNFP's arrays in one pass."""
+    c, s = sign * np.cos(radians), sign * np.sin(radians)
+    n = pts.shape[0]
+    out = np.empty((n, 2))
+    for i in range(n):
+        out[i, 0] = c * pts[i, 0] - s * pts[i, 1]
+        out[i, 1] = s * pts[i, 0] + c * pts[i, 1]
+    edges = np.empty((n, 4))
+    for i in range(n):
+        edges[i, 0], edges[i, 1] = out[i, 0], out[i, 1]
+        edges[i, 2], edges[i, 3] = out[nxt[i], 0], out[nxt[i], 1]
+    box = np.array([out[:, 0].min(), out[:, 1].min(), out[:, 0].max(), out[:, 1].max()])
+    return out, edges, box
+
+
 def _angle_key(degrees: float) -> float:
     return round(degrees % 360.0, 9) % 360.0
 
@@ -61,7 +89,7 @@ class NFPCache:
         # lies within the outline's box grown by this much (the extremes are vertices)
         self.pad = np.array([max(shapely.Polygon(it.outline).distance(shapely.points(r[0])).max(), 0.0)
                              for it, r in zip(inst.items, rings)])
-        self._store: dict[tuple[int, int, float], list[Ring]] = {}
+        self._store: dict[tuple[int, int, float], _StoredNFP] = {}   # a <= b only (DESIGN §4)
         self._oriented: OrderedDict[tuple[int, int, float, float], OrientedNFP] = OrderedDict()
         self._packed: OrderedDict[tuple, tuple] = OrderedDict()
         self.computed = 0
@@ -70,36 +98,34 @@ class NFPCache:
     def __len__(self) -> int:
         return len(self._store)
 
-    def has(self, a: int, b: int, rel: float) -> bool:
-        if a <= b:
-            return (a, b, _angle_key(rel)) in self._store
-        return (b, a, _angle_key(-rel)) in self._store
-
-    def get(self, a: int, b: int, rel: float) -> list[Ring]:
-        """NFP(A, R_rel B) in A's frame (A at rotation 0, translation 0)."""
-        if a > b:
-            return [-rotate(r, rel) for r in self.get(b, a, -rel)]
+    def _canonical(self, a: int, b: int, rel: float) -> _StoredNFP:
+        """NFP(A, R_rel B) for a <= b, computed on first use."""
         key = (a, b, _angle_key(rel))
         hit = self._store.get(key)
         if hit is None:
             t0 = time.perf_counter()
-            hit = no_fit_polygon(self.shapes[a], self.shapes[b].rotated(key[2]), self.scale)
-            self._store[key] = hit
+            pts, starts = packed_rings(no_fit_polygon(self.shapes[a], self.shapes[b].rotated(key[2]), self.scale))
+            nxt = np.arange(1, len(pts) + 1)
+            nxt[starts[1:] - 1] = starts[:-1]   # each ring's last vertex closes onto its first
+            hit = self._store[key] = _StoredNFP(pts, list(zip(starts[:-1].tolist(), starts[1:].tolist())), nxt)
             self.computed += 1
             self.compute_s += time.perf_counter() - t0
         return hit
 
     def oriented(self, a: int, rot_a: float, b: int, rot_b: float) -> OrientedNFP:
-        """NFP of item a at rotation rot_a (translation 0) for item b moving at rotation rot_b."""
+        """NFP of item a at rotation rot_a (translation 0) for item b moving at rotation rot_b:
+        R_a NFP(A, R_{b-a} B), or for a > b, where the cache holds NFP(B, R_{a-b} A), −R_b of it."""
         key = (a, b, rot_a, rot_b)
         hit = self._oriented.get(key)
         if hit is not None:
             self._oriented.move_to_end(key)
             return hit
-        rings = [rotate(r, rot_a) for r in self.get(a, b, rot_b - rot_a)]
-        pts = np.vstack(rings)
-        hit = OrientedNFP(rings, np.vstack([np.hstack([r, np.roll(r, -1, axis=0)]) for r in rings]),
-                          np.concatenate([pts.min(0), pts.max(0)]))
+        if a <= b:
+            stored, turn, sign = self._canonical(a, b, rot_b - rot_a), rot_a, 1.0
+        else:
+            stored, turn, sign = self._canonical(b, a, rot_a - rot_b), rot_b, -1.0
+        pts, edges, box = _turned(stored.pts, stored.nxt, math.radians(turn), sign)
+        hit = OrientedNFP([pts[i:j] for i, j in stored.spans], edges, box)
         self._oriented[key] = hit
         if len(self._oriented) > ORIENTED_NFPS:
             self._oriented.popitem(last=False)

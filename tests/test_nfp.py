@@ -183,3 +183,23 @@ def test_dense_outlines_get_simpler_collision_shapes_that_still_contain_them(n, 
     assert sum(len(r) for r in rings) < 0.6 * (2 * n)
     grown = shapely.Polygon(outline, [hole]).buffer(spacing / 2, quad_segs=32)
     assert shapely.Polygon(rings[0], rings[1:]).buffer(1e-9).contains(grown)
+
+
+@settings(max_examples=20, deadline=None)
+@given(st.integers(3, 40), st.integers(3, 40), st.integers(0, 10**6), st.floats(-360, 360), st.floats(-360, 360))
+def test_the_cache_turns_one_stored_nfp_into_every_pose_of_a_pair(n, m, seed, rot_a, rot_b):
+    # NFPCache stores NFP(A, R_d B) for item a <= b only and turns it (R_a, or −R_b for a > b):
+    # both orders must be the NFP of the turned collision shapes themselves
+    from hybridnest.instance import instance_from_dict
+    from hybridnest.nfp_cache import NFPCache
+
+    inst = instance_from_dict({"name": "pair", "items": [
+        {"id": "a", "outline": star(n, seed).tolist()}, {"id": "b", "outline": star(m, seed + 1, 6.0).tolist()}]})
+    cache = NFPCache(inst)
+    for a, ra, b, rb in ((0, rot_a, 1, rot_b), (1, rot_b, 0, rot_a)):
+        got = cache.oriented(a, ra, b, rb)
+        want = region(no_fit_polygon(cache.shapes[a].rotated(ra), cache.shapes[b].rotated(rb), cache.scale))
+        assert region(got.rings).symmetric_difference(want).area < 1e-6 * want.area
+        assert np.allclose(got.box, want.bounds, atol=1e-6 * inst.length_scale)
+        ends = np.vstack([np.roll(r, -1, axis=0) for r in got.rings])
+        assert np.array_equal(got.edges, np.hstack([np.vstack(got.rings), ends]))
