@@ -1,6 +1,8 @@
 """Write the P4 and P8 benchmark kits (seed §3): 15 kits each, polygons drawn from the dataset's
-test split only, free rotation, no spacing; and the Q kits (ours, not the seed's): 10 kits of 2-5
-polygons in quantities of 10-24 copies in all, with spacing, as panel orders come.
+test split only, free rotation, no spacing; the Q kits (ours, not the seed's): 10 kits of 2-5
+polygons in quantities of 10-24 copies in all, with spacing, as panel orders come; and the M
+kits, to tune on where a few copies of several outlines come (the held-out tier's mixed kits are
+their check): 8 kits of 4-8 polygons of the training split, 1-3 copies each, with spacing.
 
     hybridnest dataset build --out data/polygons.npz
     python scripts/make_benchmark.py data/polygons.npz --out benchmarks
@@ -29,6 +31,9 @@ Q_KITS, Q_SEED = 10, 2027
 Q_DISTINCT = (2, 5)    # distinct polygons in a Q kit ...
 Q_COPIES = (10, 24)    # ... and copies in all
 Q_SPACINGS = (0.1, 0.25, 0.5)
+M_KITS, M_SEED = 8, 2028
+M_DISTINCT = (4, 8)
+M_COPIES = (1, 3)       # of each polygon
 
 
 def main() -> None:
@@ -36,20 +41,26 @@ def main() -> None:
     ap.add_argument("npz")
     ap.add_argument("--out", default="benchmarks")
     args = ap.parse_args()
-    d = PolygonDataset(args.npz)
+    write_kits(args.npz, Path(args.out))
+
+
+def _write(folder: Path, doc: dict) -> None:
+    folder.mkdir(parents=True, exist_ok=True)
+    (folder / f"{doc['name']}.json").write_text(json.dumps(doc) + "\n")
+
+
+def write_kits(npz: str, out: Path) -> None:
+    """Every tier's kits, drawn from the dataset at `npz`, as instance JSON under `out`."""
+    d = PolygonDataset(npz)
     rng = np.random.default_rng(SEED)
     for tier, n in TIERS.items():
-        folder = Path(args.out) / tier
-        folder.mkdir(parents=True, exist_ok=True)
         for k in range(KITS):
             name = f"{tier}_{k:02d}"
             inst = d.sample_kit(rng, "test", n, min_vertices=MIN_VERTICES, size=SIZE, name=name)
             doc = {"name": name, "units": "", "spacing": 0.0,
                    "items": [{"id": it.id, "outline": it.outline.tolist()} for it in inst.items]}
-            (folder / f"{name}.json").write_text(json.dumps(doc) + "\n")
+            _write(out / tier, doc)
     rng = np.random.default_rng(Q_SEED)   # its own stream: the P4 / P8 kits stay as they were
-    folder = Path(args.out) / "q"
-    folder.mkdir(parents=True, exist_ok=True)
     for k in range(Q_KITS):
         name = f"q_{k:02d}"
         inst = d.sample_kit(rng, "test", int(rng.integers(Q_DISTINCT[0], Q_DISTINCT[1] + 1)),
@@ -59,9 +70,18 @@ def main() -> None:
         doc = {"name": name, "units": "", "spacing": float(rng.choice(Q_SPACINGS)),
                "items": [{"id": it.id, "outline": it.outline.tolist(), "quantity": int(q)}
                          for it, q in zip(inst.items, counts)]}
-        (folder / f"{name}.json").write_text(json.dumps(doc) + "\n")
-    print(f"wrote {KITS} kits per tier {list(TIERS)} and {Q_KITS} Q kits under {args.out}/ from {args.npz} "
-          f"(checksum {d.checksum[:16]}, seeds {SEED}, {Q_SEED})")
+        _write(out / "q", doc)
+    rng = np.random.default_rng(M_SEED)
+    for k in range(M_KITS):
+        name = f"m_{k:02d}"
+        inst = d.sample_kit(rng, "train", int(rng.integers(M_DISTINCT[0], M_DISTINCT[1] + 1)),
+                            min_vertices=MIN_VERTICES, size=SIZE, name=name)
+        doc = {"name": name, "units": "", "spacing": float(rng.choice(Q_SPACINGS)),
+               "items": [{"id": it.id, "outline": it.outline.tolist(),
+                          "quantity": int(rng.integers(M_COPIES[0], M_COPIES[1] + 1))} for it in inst.items]}
+        _write(out / "m", doc)
+    print(f"wrote {KITS} kits per tier {list(TIERS)}, {Q_KITS} Q kits and {M_KITS} M kits under {out}/ from "
+          f"{npz} (checksum {d.checksum[:16]}, seeds {SEED}, {Q_SEED}, {M_SEED})")
 
 
 if __name__ == "__main__":

@@ -89,18 +89,51 @@ def test_real_data_if_installed():
     assert math.isfinite(float(arrays["coords"].sum()))
 
 
-def test_heldout_kits_are_fresh_test_split_kits_and_deterministic(tmp_path):
-    """scripts/make_heldout.py: the kits it promises, loadable, from the test split only, the
-    same on every run."""
+def synthetic_npz(tmp_path) -> Path:
+    """A dataset of 300 star outlines around the globe, written to tmp_path."""
     sources = [src(star(20 + k % 60, 10 + k), 1.1 * k - 170, 0.5 * k - 75, index=k) for k in range(300)]
     arrays, report = build(sources)
     npz = tmp_path / "p.npz"
     dataset.write(arrays, report, npz)
-    script = Path(__file__).resolve().parent.parent / "scripts" / "make_heldout.py"
-    spec = importlib.util.spec_from_file_location("make_heldout", script)
-    heldout = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(heldout)
-    test_ids = {f"p{k}" for k in dataset.PolygonDataset(npz).indices("test").tolist()}
+    return npz
+
+
+def kit_script(name: str):
+    """A kit-writing script of scripts/ as a module."""
+    script = Path(__file__).resolve().parent.parent / "scripts" / f"{name}.py"
+    spec = importlib.util.spec_from_file_location(name, script)
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    return module
+
+
+def split_ids(npz: Path, split: str) -> set[str]:
+    return {f"p{k}" for k in dataset.PolygonDataset(npz).indices(split).tolist()}
+
+
+def test_benchmark_kits_come_from_their_splits_and_are_deterministic(tmp_path):
+    """scripts/make_benchmark.py: P4, P8 and Q from the test split, M (to tune on) from the
+    training split in 1-3 copies of 4-8 outlines; the same on every run."""
+    npz, bench = synthetic_npz(tmp_path), kit_script("make_benchmark")
+    docs = []
+    for out in (tmp_path / "a", tmp_path / "b"):
+        bench.write_kits(str(npz), out)
+        docs.append({f.relative_to(out).as_posix(): f.read_text() for f in sorted(out.glob("*/*.json"))})
+    assert docs[0] == docs[1] and len(docs[0]) == 2 * bench.KITS + bench.Q_KITS + bench.M_KITS
+    test_ids, train_ids = split_ids(npz, "test"), split_ids(npz, "train")
+    for name, text in docs[0].items():
+        kit = json.loads(text)
+        load_instance(tmp_path / "a" / name)
+        assert {it["id"] for it in kit["items"]} <= (train_ids if name.startswith("m/") else test_ids)
+        if name.startswith("m/"):
+            assert 4 <= len(kit["items"]) <= 8 and all(1 <= it["quantity"] <= 3 for it in kit["items"])
+
+
+def test_heldout_kits_are_fresh_test_split_kits_and_deterministic(tmp_path):
+    """scripts/make_heldout.py: the kits it promises, loadable, from the test split only, the
+    same on every run."""
+    npz, heldout = synthetic_npz(tmp_path), kit_script("make_heldout")
+    test_ids = split_ids(npz, "test")
     docs = []
     for out in (tmp_path / "a", tmp_path / "b"):
         heldout.write_kits(str(npz), out)
