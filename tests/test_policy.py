@@ -352,8 +352,9 @@ def test_elites_teacher_judges_each_elite_by_where_the_search_reaches_and_the_cr
     model = ActorCritic()
     with torch.no_grad():
         first = model.option_scores(batch)["score"]
-    losses = imitate(model, batch, epochs=12, lr=1e-3, minibatch=3, seed=0, log=lambda _: None)
-    assert losses[-1] < losses[0]
+    # full batches at a small step: the loss falls steadily (minibatches of 3 at 1e-3 swing by 50 %)
+    losses = imitate(model, batch, epochs=30, lr=3e-4, minibatch=6, seed=0, log=lambda _: None)
+    assert losses[-1] < 0.6 * losses[0]
     with torch.no_grad():
         score = model.option_scores(batch)["score"]
     assert (score[~batch["option_mask"]] < -1e8).all() and not torch.equal(first, score)

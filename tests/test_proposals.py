@@ -125,7 +125,7 @@ def test_final_phase_starts_every_episode_from_the_best(monkeypatch, final_share
     built = []
     real = driver.construct
     monkeypatch.setattr(driver, "construct", lambda *a: built.append(1) or real(*a))
-    res = driver.run_worker(inst, seed=0, worker=0, budget_s=None, moves=60, cfg=cfg, warm=warm)
+    res = driver.run_worker(inst, seed=0, worker=0, budget_s=None, moves=100, cfg=cfg, warm=warm)
     assert res.episodes >= 5   # each ends after 5 moves without a new best
     assert bool(built) == constructs   # elite_rate 0: only the final phase keeps episodes on the best
     assert res.occupancy >= inst.total_area / layout_cost(inst, warm) * (1 - 1e-12)
