@@ -11,7 +11,6 @@ their check): 8 kits of 4-8 polygons of the training split, 1-3 copies each, wit
 from __future__ import annotations
 
 import argparse
-import json
 import sys
 from pathlib import Path
 
@@ -20,7 +19,7 @@ import numpy as np
 sys.path.insert(0, str(Path(__file__).resolve().parent.parent))
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 from hybridnest.dataset import PolygonDataset  # noqa: E402
-from make_orders import split_copies  # noqa: E402
+from make_orders import few_copies_kit, split_copies, write_kit  # noqa: E402
 
 TIERS = {"p4": 4, "p8": 8}
 KITS = 15
@@ -32,8 +31,7 @@ Q_DISTINCT = (2, 5)    # distinct polygons in a Q kit ...
 Q_COPIES = (10, 24)    # ... and copies in all
 Q_SPACINGS = (0.1, 0.25, 0.5)
 M_KITS, M_SEED = 8, 2028
-M_DISTINCT = (4, 8)
-M_COPIES = (1, 3)       # of each polygon
+M_DISTINCT = (4, 8)     # distinct polygons in an M kit, 1-3 copies each (make_orders.few_copies_kit)
 
 
 def main() -> None:
@@ -42,11 +40,6 @@ def main() -> None:
     ap.add_argument("--out", default="benchmarks")
     args = ap.parse_args()
     write_kits(args.npz, Path(args.out))
-
-
-def _write(folder: Path, doc: dict) -> None:
-    folder.mkdir(parents=True, exist_ok=True)
-    (folder / f"{doc['name']}.json").write_text(json.dumps(doc) + "\n")
 
 
 def write_kits(npz: str, out: Path) -> None:
@@ -59,7 +52,7 @@ def write_kits(npz: str, out: Path) -> None:
             inst = d.sample_kit(rng, "test", n, min_vertices=MIN_VERTICES, size=SIZE, name=name)
             doc = {"name": name, "units": "", "spacing": 0.0,
                    "items": [{"id": it.id, "outline": it.outline.tolist()} for it in inst.items]}
-            _write(out / tier, doc)
+            write_kit(out / tier, doc)
     rng = np.random.default_rng(Q_SEED)   # its own stream: the P4 / P8 kits stay as they were
     for k in range(Q_KITS):
         name = f"q_{k:02d}"
@@ -70,16 +63,13 @@ def write_kits(npz: str, out: Path) -> None:
         doc = {"name": name, "units": "", "spacing": float(rng.choice(Q_SPACINGS)),
                "items": [{"id": it.id, "outline": it.outline.tolist(), "quantity": int(q)}
                          for it, q in zip(inst.items, counts)]}
-        _write(out / "q", doc)
+        write_kit(out / "q", doc)
     rng = np.random.default_rng(M_SEED)
     for k in range(M_KITS):
         name = f"m_{k:02d}"
         inst = d.sample_kit(rng, "train", int(rng.integers(M_DISTINCT[0], M_DISTINCT[1] + 1)),
                             min_vertices=MIN_VERTICES, size=SIZE, name=name)
-        doc = {"name": name, "units": "", "spacing": float(rng.choice(Q_SPACINGS)),
-               "items": [{"id": it.id, "outline": it.outline.tolist(),
-                          "quantity": int(rng.integers(M_COPIES[0], M_COPIES[1] + 1))} for it in inst.items]}
-        _write(out / "m", doc)
+        write_kit(out / "m", few_copies_kit(name, inst, Q_SPACINGS, rng))
     print(f"wrote {KITS} kits per tier {list(TIERS)}, {Q_KITS} Q kits and {M_KITS} M kits under {out}/ from "
           f"{npz} (checksum {d.checksum[:16]}, seeds {SEED}, {Q_SEED}, {M_SEED})")
 

@@ -26,7 +26,7 @@ ROOT = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(ROOT))
 sys.path.insert(0, str(ROOT / "scripts"))
 from hybridnest.dataset import PolygonDataset  # noqa: E402
-from make_orders import board, board_size, split_copies  # noqa: E402
+from make_orders import board, board_size, few_copies_kit, split_copies, write_kit  # noqa: E402
 
 SEED = 2031
 BOARD_COPIES = (48, 96, 96)
@@ -94,10 +94,7 @@ def natural(d: PolygonDataset, copies: int, rng: np.random.Generator, index: int
 
 def mixed(d: PolygonDataset, distinct: int, rng: np.random.Generator, index: int, used: set) -> dict:
     name = f"mixed_{index:02d}_{distinct}"
-    inst = fresh_kit(d, rng, distinct, used, name)
-    return {"name": name, "units": "", "spacing": float(rng.choice(NATURAL_SPACINGS)),
-            "items": [{"id": it.id, "outline": it.outline.tolist(), "quantity": int(rng.integers(1, 4))}
-                      for it in inst.items]}
+    return few_copies_kit(name, fresh_kit(d, rng, distinct, used, name), NATURAL_SPACINGS, rng)
 
 
 def main() -> None:
@@ -111,13 +108,12 @@ def main() -> None:
 def write_kits(npz: str, out: Path) -> None:
     """The tier's nine kits, drawn from the dataset at `npz`, as instance JSON in `out`."""
     d, used = PolygonDataset(npz), used_outlines()
-    out.mkdir(parents=True, exist_ok=True)
     rng = np.random.default_rng(SEED)
     kits = ([boards(c, rng, i) for i, c in enumerate(BOARD_COPIES)]
             + [natural(d, c, rng, i, used) for i, c in enumerate(NATURAL_COPIES)]
             + [mixed(d, n, rng, i, used) for i, n in enumerate(MIXED_DISTINCT)])
     for kit in kits:
-        (out / f"{kit['name']}.json").write_text(json.dumps(kit) + "\n")
+        write_kit(out, kit)
         print(kit["name"], kit["spacing"], [(it["id"], it.get("quantity", 1)) for it in kit["items"]])
 
 

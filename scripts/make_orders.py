@@ -20,7 +20,9 @@ from pathlib import Path
 import numpy as np
 
 ROOT = Path(__file__).resolve().parent.parent
+sys.path.insert(0, str(ROOT))
 sys.path.insert(0, str(ROOT / "scripts"))
+from hybridnest.instance import Instance  # noqa: E402
 from make_examples import circle, l_board, rounded_rect, u_board  # noqa: E402
 
 SEED = 2028
@@ -43,6 +45,20 @@ def board_size(rng: np.random.Generator, lo: float, hi: float) -> tuple[float, f
 def split_copies(copies: int, types: int, rng: np.random.Generator, least: int = 2) -> np.ndarray:
     """`copies` split among `types`: each at least `least`, the rest multinomial."""
     return least + rng.multinomial(copies - least * types, np.full(types, 1 / types))
+
+
+def few_copies_kit(name: str, inst: Instance, spacings: tuple[float, ...], rng: np.random.Generator) -> dict:
+    """A kit of the outlines of `inst` in 1-3 copies each, at a spacing drawn from `spacings`:
+    what a user sends who needs a few of several parts (make_benchmark.py's M, make_heldout.py's mixed)."""
+    return {"name": name, "units": "", "spacing": float(rng.choice(spacings)),
+            "items": [{"id": it.id, "outline": it.outline.tolist(), "quantity": int(rng.integers(1, 4))}
+                      for it in inst.items]}
+
+
+def write_kit(folder: Path, kit: dict, indent: int | None = None) -> None:
+    """`kit` as FOLDER/NAME.json."""
+    folder.mkdir(parents=True, exist_ok=True)
+    (folder / f"{kit['name']}.json").write_text(json.dumps(kit, indent=indent) + "\n")
 
 
 def board(kind: str, rng: np.random.Generator) -> dict:
@@ -88,16 +104,15 @@ def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--out", default=str(ROOT / "benchmarks" / "orders"))
     out = Path(ap.parse_args().out)
-    out.mkdir(parents=True, exist_ok=True)
     rng = np.random.default_rng(SEED)
     for index, copies in enumerate(COPIES):
         kit = order(copies, rng, index)
-        (out / f"{kit['name']}.json").write_text(json.dumps(kit, indent=1) + "\n")
+        write_kit(out, kit, indent=1)
         print(kit["name"], [(it["id"], it["quantity"]) for it in kit["items"]])
     rng = np.random.default_rng(NATURAL_SEED)
     for index, copies in enumerate(NATURAL_COPIES):
         kit = natural(copies, rng, index)
-        (out / f"{kit['name']}.json").write_text(json.dumps(kit, indent=1) + "\n")
+        write_kit(out, kit, indent=1)
         print(kit["name"], kit["spacing"], [(len(it["outline"]), it["quantity"]) for it in kit["items"]])
 
 
