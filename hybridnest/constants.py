@@ -31,13 +31,17 @@ MAX_SLABS = 8
 SLAB_DEGREES = 21.27
 
 # Outlines denser than DENSE_OUTLINE vertices in all (finely flattened CAD arcs, full-resolution
-# coastlines) get collision shapes simplified by Douglas-Peucker at DENSE_TOLERANCE x their
-# diameter and grown by the distance the simplification measurably strayed, so they still contain
-# the true outline grown by half the spacing; layouts are verified on the true outlines.
-# (Outlines of the benchmark, <= 200 vertices, are untouched: there simplification did not pay,
-# see benchmarks/README.md at 936b4ce.)
+# coastlines) get collision shapes simplified by adding material only (hybridnest/simplify.py)
+# down to DENSE_OUTLINE vertices, or less far where that would add more than DENSE_INFLATION x
+# their area or stray more than DENSE_DEVIATION x their diameter; they still contain the true
+# outline grown by half the spacing, and layouts are verified on the true outlines. No-fit
+# polygons cost in proportion to vertices, and on the dense tier the vertex count mattered more
+# than the inflation (sparrow's poly_simpl_tolerance, an area bound of 0.1 %, leaves a coastline
+# ~850 of its ~1,000 vertices): benchmarks/README.md, dense outlines. Outlines of the other
+# tiers, <= 200 vertices, are untouched: there simplification did not pay (README at 936b4ce).
 DENSE_OUTLINE = 200
-DENSE_TOLERANCE = 2e-4
+DENSE_INFLATION = 5e-2
+DENSE_DEVIATION = 2e-2
 
 # Every collision shape is its outline offset outward by this (relative) margin, so placements
 # that touch on a no-fit-polygon boundary still leave the true outlines strictly apart, far

@@ -2,9 +2,9 @@
 
 NFP(R_a A, R_b B) = R_a · NFP(A, R_{b−a} B), so a pair needs one NFP per relative angle (at most
 `rotation_bins` of them), and NFP(B, R_{−d} A) = −R_{−d} NFP(A, R_d B) halves that again
-(DESIGN §4). Collision shapes are the outlines (dense ones conservatively simplified first,
-DENSE_OUTLINE) grown by half the spacing plus the collision margin, so touching collision shapes
-keep the true outlines `spacing` apart.
+(DESIGN §4). Collision shapes are the outlines grown by half the spacing plus the collision
+margin (dense ones then simplified by adding material only, DENSE_OUTLINE), so touching
+collision shapes keep the true outlines `spacing` apart.
 """
 
 from __future__ import annotations
@@ -18,28 +18,24 @@ import numba
 import numpy as np
 import shapely
 
-from .constants import CLIPPER_RANGE, COLLISION_MARGIN, DENSE_OUTLINE, DENSE_TOLERANCE, ORIENTED_NFPS, PACKED_NFPS
-from .geometry import Ring, diameter, offset_polygon, oriented, packed_rings, signed_area
+from .constants import CLIPPER_RANGE, COLLISION_MARGIN, DENSE_DEVIATION, DENSE_INFLATION, DENSE_OUTLINE, ORIENTED_NFPS, PACKED_NFPS
+from .geometry import Ring, diameter, offset_polygon, packed_rings, signed_area
 from .instance import Instance
 from .nfp import Shape, no_fit_polygon
+from .simplify import inflated
 
 
 def collision_rings(inst: Instance, k: int, scale: float) -> list[Ring]:
+    """Item k's collision shape, an outline CCW then holes CW."""
     it = inst.items[k]
     grow = inst.spacing / 2 + COLLISION_MARGIN * inst.length_scale
-    outline, holes = it.outline, list(it.holes)
-    if len(outline) + sum(len(h) for h in holes) > DENSE_OUTLINE:
-        tolerance = DENSE_TOLERANCE * diameter(outline)
-        true = shapely.Polygon(outline, holes)
-        simple = true.simplify(tolerance, preserve_topology=True)
-        outline = oriented(np.asarray(simple.exterior.coords)[:-1], ccw=True)
-        holes = [oriented(np.asarray(h.coords)[:-1], ccw=False) for h in simple.interiors]
-        # GEOS's topology-preserving simplifier can stray past `tolerance` near a ring's start, so
-        # grow by the measured distance (edges densified so it is not only the vertices').
-        grow += 1.01 * shapely.hausdorff_distance(true.boundary, simple.boundary, densify=0.25)
-    rings = offset_polygon(outline, holes, grow, scale)
+    rings = offset_polygon(it.outline, list(it.holes), grow, scale)
     outer = max(rings, key=signed_area)
-    return [outer] + [r for r in rings if signed_area(r) < 0]
+    rings = [outer] + [r for r in rings if signed_area(r) < 0]
+    if len(it.outline) + sum(len(h) for h in it.holes) > DENSE_OUTLINE:
+        # simplified after growing: the grow has already filled notches narrower than the spacing
+        rings = inflated(rings, DENSE_OUTLINE, DENSE_INFLATION, DENSE_DEVIATION * diameter(it.outline))
+    return rings
 
 
 class OrientedNFP(NamedTuple):

@@ -167,9 +167,9 @@ def test_big_piece_covering_a_hole_overlaps():
 
 @settings(max_examples=15, deadline=None)
 @given(st.integers(201, 900), st.integers(0, 10**6), st.sampled_from([0.0, 2.0]))
-@example(n=201, seed=81, spacing=0.0)   # GEOS strayed past its tolerance at the ring's start
+@example(n=201, seed=81, spacing=0.0)
 def test_dense_outlines_get_simpler_collision_shapes_that_still_contain_them(n, seed, spacing):
-    from hybridnest.constants import CLIPPER_RANGE
+    from hybridnest.constants import CLIPPER_RANGE, DENSE_OUTLINE
     from hybridnest.instance import instance_from_dict
     from hybridnest.nfp_cache import collision_rings
 
@@ -180,7 +180,7 @@ def test_dense_outlines_get_simpler_collision_shapes_that_still_contain_them(n, 
     inst = instance_from_dict({"name": "dense", "spacing": spacing, "items": [
         {"id": "a", "outline": outline.tolist(), "holes": [hole.tolist()]}]})
     rings = collision_rings(inst, 0, CLIPPER_RANGE / inst.length_scale)
-    assert sum(len(r) for r in rings) < 0.6 * (2 * n)
+    assert sum(len(r) for r in rings) <= DENSE_OUTLINE
     grown = shapely.Polygon(outline, [hole]).buffer(spacing / 2, quad_segs=32)
     assert shapely.Polygon(rings[0], rings[1:]).buffer(1e-9).contains(grown)
 
