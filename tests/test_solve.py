@@ -127,9 +127,10 @@ def test_the_budget_counts_from_started(small_kit):
 
 def test_warmup_leaves_no_kernel_to_compile():
     """After the warm-up every kernel has a fresh cache, and solving every example, strip mode
-    included, compiles nothing more (a fresh process, so numba's counters start at zero)."""
+    and a dense outline (a simplified collision shape) included, compiles nothing more (a fresh
+    process, so numba's counters start at zero)."""
     code = (
-        "import glob\n"
+        "import glob, math\n"
         "from hybridnest import load_instance, solve\n"
         "from hybridnest.instance import with_panel\n"
         "from hybridnest.panel import Panel\n"
@@ -140,6 +141,8 @@ def test_warmup_leaves_no_kernel_to_compile():
         "before = misses()\n"
         f"kits = [load_instance(p) for p in sorted(glob.glob({str(EXAMPLES / '*.json')!r}))]\n"
         "kits.append(with_panel(kits[0], Panel(height=200.0)))\n"
+        "ring = [[20 * math.cos(t / 40), 10 * math.sin(t / 40)] for t in range(int(80 * math.pi))]\n"
+        "kits.append(load_instance({'name': 'dense', 'items': [{'id': 'd', 'outline': ring, 'quantity': 2}]}))\n"
         "for inst in kits:\n"
         "    solve(inst, moves=150, workers=1)\n"
         "assert misses() == before, [f.__name__ for f in warmup.kernels() if f.stats.cache_misses]\n")

@@ -17,14 +17,14 @@ import numpy as np
 from numba.core.caching import FunctionCache
 from numba.core.registry import CPUDispatcher
 
-from hybridnest import arrangement, geometry, nfp, verify
+from hybridnest import arrangement, geometry, nfp, simplify, verify
 from hybridnest.instance import load_instance
 from hybridnest.nfp_cache import NFPCache
 
 from . import separator
 from .config import SearchConfig
 
-KERNEL_MODULES = (arrangement, geometry, nfp, verify, separator)
+KERNEL_MODULES = (arrangement, geometry, nfp, simplify, verify, separator)
 COMPILE_MESSAGE = "compiling geometry kernels, first run only (about 20 s)"
 
 # Small, and every feature a kernel specializes on: a frame with a hole that takes other copies
@@ -64,6 +64,7 @@ def compile_kernels() -> None:
     shapes = NFPCache(inst).shapes            # the exact fallback route of the NFP
     nfp.no_fit_polygon(shapes[0], shapes[1], 1.0, clipper_route=True)
     nfp.convolution_cycle(np.ascontiguousarray(shapes[1].rings[0]), np.ascontiguousarray(-shapes[2].rings[0]))
+    simplify.inflated(shapes[0].rings, 4, 0.05, 1.0)     # only dense outlines reach it in a solve
     # kernels only other kernels call: a caller loaded from its cache does not refresh theirs
     pts, starts = geometry.packed_rings(shapes[0].rings)
     verify._in_material(0.0, 0.0, pts, starts, 0.0, 0.0, True)
