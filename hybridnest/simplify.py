@@ -29,15 +29,12 @@ import math
 import numba
 import numpy as np
 
+from .arrangement import _orient
 from .geometry import Ring, signed_area
+from .verify import _point_segment_d2
 
 MIN_RING = 4   # a ring keeps at least this many vertices
 _NOTCH, _TIP = 0, 1
-
-
-@numba.njit(cache=True)
-def _cross(ox, oy, ax, ay, bx, by):
-    return (ax - ox) * (by - oy) - (ay - oy) * (bx - ox)
 
 
 @numba.njit(cache=True)
@@ -46,11 +43,11 @@ def _step(v, pts, nxt, prv, out):
     a, n1 = prv[v], nxt[v]
     n2 = nxt[n1]
     px, py = pts[v, 0], pts[v, 1]
-    turn = _cross(pts[a, 0], pts[a, 1], px, py, pts[n1, 0], pts[n1, 1])
+    turn = _orient(pts[a, 0], pts[a, 1], px, py, pts[n1, 0], pts[n1, 1])
     out[v, 0], out[v, 1] = math.inf, _NOTCH
     if turn < 0:
         out[v, 0] = -turn / 2
-    elif _cross(px, py, pts[n1, 0], pts[n1, 1], pts[n2, 0], pts[n2, 1]) > 0:
+    elif _orient(px, py, pts[n1, 0], pts[n1, 1], pts[n2, 0], pts[n2, 1]) > 0:
         # edge v -> n1 between left turns: lines a -> v and n2 -> n1 meet at q beyond both ends
         d1x, d1y = px - pts[a, 0], py - pts[a, 1]
         d2x, d2y = pts[n1, 0] - pts[n2, 0], pts[n1, 1] - pts[n2, 1]
@@ -59,16 +56,9 @@ def _step(v, pts, nxt, prv, out):
             ex, ey = pts[n2, 0] - pts[a, 0], pts[n2, 1] - pts[a, 1]
             t, s = (ex * d2y - ey * d2x) / denom, (ex * d1y - ey * d1x) / denom
             qx, qy = pts[a, 0] + t * d1x, pts[a, 1] + t * d1y
-            area = _cross(px, py, qx, qy, pts[n1, 0], pts[n1, 1]) / 2
+            area = _orient(px, py, qx, qy, pts[n1, 0], pts[n1, 1]) / 2
             if t > 1 and s > 1 and area > 0:
                 out[v, 0], out[v, 1], out[v, 2], out[v, 3] = area, _TIP, qx, qy
-
-
-@numba.njit(cache=True)
-def _segment_distance(px, py, ax, ay, bx, by):
-    dx, dy = bx - ax, by - ay
-    t = max(0.0, min(1.0, ((px - ax) * dx + (py - ay) * dy) / max(dx * dx + dy * dy, 1e-300)))
-    return math.hypot(px - ax - t * dx, py - ay - t * dy)
 
 
 @numba.njit(cache=True)
@@ -90,8 +80,8 @@ def _crosses(ax, ay, bx, by, pts, nxt, alive, skip):
         cx, cy, dx, dy = pts[u, 0], pts[u, 1], pts[w, 0], pts[w, 1]
         if max(cx, dx) < lox or min(cx, dx) > hix or max(cy, dy) < loy or min(cy, dy) > hiy:
             continue
-        d1, d2 = _cross(cx, cy, dx, dy, ax, ay), _cross(cx, cy, dx, dy, bx, by)
-        d3, d4 = _cross(ax, ay, bx, by, cx, cy), _cross(ax, ay, bx, by, dx, dy)
+        d1, d2 = _orient(cx, cy, dx, dy, ax, ay), _orient(cx, cy, dx, dy, bx, by)
+        d3, d4 = _orient(ax, ay, bx, by, cx, cy), _orient(ax, ay, bx, by, dx, dy)
         if d1 * d2 <= 0 and d3 * d4 <= 0:
             return True
     return False
@@ -150,11 +140,10 @@ def _simplify(pts, nxt, prv, ring_of, area, max_vertices, budget, max_distance, 
                 blocked[v] = True
                 continue
             nxt[a], prv[n1], dev[a], alive[v] = n1, a, dev_a, False
-            first = a
         else:                         # a -> q -> n2 replaces a -> v -> n1 -> n2
             n2 = nxt[n1]
             qx, qy = steps[v, 2], steps[v, 3]
-            dq = _segment_distance(qx, qy, pts[v, 0], pts[v, 1], pts[n1, 0], pts[n1, 1]) + dev[v]
+            dq = math.sqrt(_point_segment_d2(qx, qy, pts[v, 0], pts[v, 1], pts[n1, 0], pts[n1, 1])) + dev[v]
             dev_a, dev_q = max(dev[a], dq), max(dev[n1], dq)
             skip = np.array([prv[a], a, v, n1, n2])
             if (max(dev_a, dev_q) > max_distance
@@ -164,13 +153,12 @@ def _simplify(pts, nxt, prv, ring_of, area, max_vertices, budget, max_distance, 
                 continue
             pts[v, 0], pts[v, 1] = qx, qy
             nxt[v], prv[n2], dev[a], dev[v], alive[n1] = n2, v, dev_a, dev_q, False
-            first = a
         r = ring_of[v]
         size[r] -= 1
         total -= 1
         area[r] += best
         budget -= best
-        u = first
+        u = a                         # a keeps its place in both kinds of step
         for _ in range(3):
             u = prv[u]
         for _ in range(7):            # the steps whose vertices changed
@@ -192,7 +180,7 @@ def inflated(rings: list[Ring], max_vertices: int, max_area_ratio: float, max_di
     idx = np.arange(len(pts))
     nxt = np.where(idx + 1 == starts[ring_of] + sizes[ring_of], starts[ring_of], idx + 1)
     prv = np.where(idx == starts[ring_of], starts[ring_of] + sizes[ring_of] - 1, idx - 1)
-    area = np.array([signed_area(np.asarray(r, dtype=float)) for r in rings])
+    area = np.array([signed_area(pts[s:s + z]) for s, z in zip(starts, sizes)])
     alive = _simplify(pts, nxt, prv, ring_of, area, max_vertices, max_area_ratio * area.sum(), max_distance, MIN_RING)
     out = []
     for k in range(len(rings)):
