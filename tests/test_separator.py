@@ -165,7 +165,8 @@ def test_pose_search_kernel_scores_the_pose_it_returns_and_stays_in_the_box():
         span = _translation_range(inst, c, rot, box)
         assert (t >= span[:2] - 1e-12).all() and (t <= span[2:] + 1e-12).all()
         assert abs(e - row @ ov.weight.row(c, cols)) <= 1e-9 * max(1.0, e)
-        here = ov.losses(ov.target(c, rot), piled.translation[c][None], c)[0] @ ov.weight.row(c, cols)
+        stay = ov.target(c, rot)
+        here = ov.losses(stay, piled.translation[c][None], c)[0] @ ov.weight.row(c, stay[-1])
         assert e <= here + 1e-9   # never worse than staying (the current pose is a sample)
 
 
@@ -186,7 +187,7 @@ def test_pose_grid_reads_every_polygon_that_overlaps_a_pose():
         rot = float(piled.rotation[c])
         *packed, cols = ov.target(c, rot)
         lo, hi = box[:2], box[2:]
-        grid = _grid(lo, hi, *packed[2:4], packed[4])
+        grid = _grid(lo, hi, *packed[2:4], packed[4], -1)
         origin = grid[0]
         pts = np.vstack([lo + rng.random((300, 2)) * (hi - lo),
                          lo + np.floor(rng.random((50, 2)) * 5) * origin[2]])   # cell corners

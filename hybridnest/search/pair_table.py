@@ -31,14 +31,14 @@ class PairTable:
         else:
             self.rows[a][b] = self.rows[b][a] = value
 
-    def row(self, c: int, cols: np.ndarray) -> np.ndarray:
-        """Copy c's values against the copies `cols`."""
+    def row(self, c: int, cols: np.ndarray | None = None) -> np.ndarray:
+        """Copy c's values against the copies `cols` (None: every copy, c itself at the default)."""
         held = self.rows[c]
         if not held:
-            return np.full(len(cols), self.default)
+            return np.full(len(self.rows) if cols is None else len(cols), self.default)
         out = np.full(len(self.rows), self.default)
         out[list(held)] = list(held.values())
-        return out[cols]
+        return out if cols is None else out[cols]
 
     def set_row(self, c: int, cols: np.ndarray, values: np.ndarray) -> None:
         """Copy c's values become `values` against `cols` (without c), the default against all others."""

@@ -75,13 +75,16 @@ def _depth(px, py, edges, lo, hi, box):
     if px <= box[0] or px >= box[2] or py <= box[1] or py >= box[3]:
         return 0.0
     inside = False
-    best = np.inf
-    for e in range(lo, hi):
+    for e in range(lo, hi):   # parity first: most poses a search tries lie outside, and skip the distances
         ax, ay, bx, by = edges[e, 0], edges[e, 1], edges[e, 2], edges[e, 3]
         if (ay > py) != (by > py) and ax + (py - ay) * (bx - ax) / (by - ay) > px:
             inside = not inside
-        best = min(best, _point_segment_d2(px, py, ax, ay, bx, by))
-    return np.sqrt(best) if inside else 0.0
+    if not inside:
+        return 0.0
+    best = np.inf
+    for e in range(lo, hi):
+        best = min(best, _point_segment_d2(px, py, edges[e, 0], edges[e, 1], edges[e, 2], edges[e, 3]))
+    return np.sqrt(best)
 
 
 @numba.njit(cache=True)
@@ -100,12 +103,13 @@ def _depths(points, edges, first, group, shift, boxes):
 
 
 @numba.njit(cache=True)
-def _grid(lo, hi, group, shift, boxes):
+def _grid(lo, hi, group, shift, boxes, skip):
     """A uniform grid over the translations [lo, hi] listing, per cell, the polygons whose box
     reaches into it, in increasing order (so a sum over a cell's list adds the same nonzero terms
-    in the same order as one over every polygon): (origin and cell side [x0, y0, side], columns,
-    rows, CSR start per cell, polygon indices). About one cell per polygon, so a pose reads the
-    few polygons near it, not all of them: the pose search's cost follows the neighbourhood."""
+    in the same order as one over every polygon), polygon `skip` left out (-1: none): (origin and
+    cell side [x0, y0, side], columns, rows, CSR start per cell, polygon indices). About one cell
+    per polygon, so a pose reads the few polygons near it, not all of them: the pose search's
+    cost follows the neighbourhood."""
     K = group.shape[0]
     w, h = hi[0] - lo[0], hi[1] - lo[1]
     side = max(np.sqrt(w * h / max(K, 1)), max(w, h) / max(K, 1), 1e-12)
@@ -116,7 +120,7 @@ def _grid(lo, hi, group, shift, boxes):
         g = group[k]
         x0, y0 = boxes[g, 0] + shift[k, 0], boxes[g, 1] + shift[k, 1]
         x1, y1 = boxes[g, 2] + shift[k, 0], boxes[g, 3] + shift[k, 1]
-        if x1 < lo[0] or x0 > hi[0] or y1 < lo[1] or y0 > hi[1]:
+        if k == skip or x1 < lo[0] or x0 > hi[0] or y1 < lo[1] or y0 > hi[1]:
             span[k, 0] = -1
             continue
         span[k, 0] = min(max(int((x0 - lo[0]) / side), 0), nx - 1)
@@ -186,11 +190,34 @@ def _descend(x, y, e, step, limit, lo, hi, grid, edges, first, group, shift, box
 
 
 @numba.njit(cache=True)
-def _search_pose(samples, lo, hi, side, edges, first, group, shift, boxes, weight, eps, touching):
-    """sparrow's Algorithm 6 for one copy at one rotation: evaluate `samples` (translations), refine
-    the best DESCENTS of them no two closer than DISTINCT x `side` by coordinate descent, and their
-    best once more with finer steps. Returns (weighted overlap, x, y)."""
-    grid = _grid(lo, hi, group, shift, boxes)
+def _samples(draws, here, extent, lo, hi):
+    """The poses a pose search starts from: `here`, then BOX_SAMPLES uniform in [lo, hi] and the
+    rest with the reference point anywhere in the copy's own box (`extent`) around `here`, from
+    uniform `draws` in [0, 1)^2."""
+    out = np.empty((draws.shape[0] + 1, 2))
+    out[0] = here
+    for i in range(draws.shape[0]):
+        for a in range(2):
+            if i < BOX_SAMPLES:
+                out[i + 1, a] = lo[a] + draws[i, a] * (hi[a] - lo[a])
+            else:
+                out[i + 1, a] = min(max(here[a] + (draws[i, a] - 0.5) * extent[a], lo[a]), hi[a])
+    return out
+
+
+@numba.njit(cache=True)
+def _search_pose(samples, lo, hi, side, edges, first, group, shift, boxes, weight, root_hull, eps_of, c, touching):
+    """sparrow's Algorithm 6 for copy c at one rotation, against every other copy k (its NFP
+    group[k] translated by shift[k], its pair's GLS weight weight[k]; the loss shaped by
+    root_hull and eps_of as `Overlaps.shape` says): evaluate `samples` (translations), refine
+    the best DESCENTS of them no two closer than DISTINCT x `side` by coordinate descent, and
+    their best once more with finer steps. Returns (weighted overlap, x, y, the pair losses
+    there, 0 against c itself)."""
+    K = group.shape[0]
+    scale = np.sqrt(root_hull[c] * root_hull)
+    eps = np.maximum(eps_of[c], eps_of)
+    weight = weight * scale
+    grid = _grid(lo, hi, group, shift, boxes, c)
     m = samples.shape[0]
     e = np.empty(m)
     for i in range(m):
@@ -221,7 +248,14 @@ def _search_pose(samples, lo, hi, side, edges, first, group, shift, boxes, weigh
             bx, by, be = x, y, ej
     x, y, e_best = _descend(bx, by, be, fine_first * side, fine_last * side, lo, hi, grid,
                             edges, first, group, shift, boxes, weight, eps, touching)
-    return e_best, x, y
+    losses = np.zeros(K)
+    for k in range(K):
+        if k != c:
+            g = group[k]
+            d = _depth(x - shift[k, 0], y - shift[k, 1], edges, first[g], first[g + 1], boxes[g])
+            if d > touching:
+                losses[k] = np.sqrt(d * d + eps[k] * eps[k]) * scale[k]
+    return e_best, x, y, losses
 
 
 class _Stopped(Exception):
@@ -350,8 +384,8 @@ def _translation_range(inst: Instance, c: int, rot: float, box: np.ndarray) -> n
 
 
 def _best_pose(ov: Overlaps, c: int, rot: float, box: np.ndarray, rng: np.random.Generator):
-    """(weighted loss, translation, the other copies, their pair losses) of the best pose of copy c at rotation `rot`
-    inside `box` (sparrow's Algorithm 6, `_search_pose`): uniform samples in the box and focused
+    """(weighted loss, translation, the copies, their pair losses: 0 against c) of the best pose of copy c at
+    rotation `rot` inside `box` (sparrow's Algorithm 6, `_search_pose`): uniform samples in the box and focused
     ones with the reference point anywhere in the copy's own box around where it is."""
     span = _translation_range(ov.inst, c, rot, box)
     if span is None:
@@ -360,18 +394,15 @@ def _best_pose(ov: Overlaps, c: int, rot: float, box: np.ndarray, rng: np.random
     own = rotated_box(ov.inst, int(ov.inst.copies[c]), rot)
     extent = own[2:] - own[:2]
     here = np.clip(ov.layout.translation[c], lo, hi)
-    samples = np.vstack([here[None],
-                         lo + rng.random((BOX_SAMPLES, 2)) * (hi - lo),
-                         np.clip(here + (rng.random((FOCUS_SAMPLES, 2)) - 0.5) * extent, lo, hi)])
-    target = ov.target(c, rot)
-    if target is None:
-        return 0.0, here.copy(), np.empty(0, dtype=np.int64), np.empty(0)
-    *packed, cols = target
-    scale, eps = shape = ov.shape(c, cols)
-    e, x, y = _search_pose(samples, lo, hi, float(extent.min()), *packed, ov.weight.row(c, cols) * scale, eps,
-                           ov.touching)
-    t = np.array([x, y])
-    return e, t, cols, ov.losses(target, t[None], c, shape)[0]
+    draws = rng.random((BOX_SAMPLES + FOCUS_SAMPLES, 2))
+    n = len(ov.inst.copies)
+    if n < 2:
+        return 0.0, here, np.empty(0, dtype=np.int64), np.empty(0)
+    edges, first, boxes = ov._pack(int(ov.inst.copies[c]), rot)
+    e, x, y, losses = _search_pose(_samples(draws, here, extent, lo, hi), lo, hi, float(extent.min()), edges, first,
+                                   ov.copy_key, ov.layout.translation, boxes, ov.weight.row(c), ov.root_hull,
+                                   ov.eps_of, c, ov.touching)
+    return e, np.array([x, y]), np.arange(n), losses
 
 
 def separate(inst: Instance, cache: NFPCache, rotations: RotationProposal, layout: Layout,
