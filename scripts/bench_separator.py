@@ -9,6 +9,12 @@ resident memory so far.
     python scripts/bench_separator.py [--copies 24,96,400,1600,3200,12800] [--repeats 5] [--cap 5]
     cp scripts/bench_separator.py OTHER_CHECKOUT/scripts/ && cd OTHER_CHECKOUT && python scripts/bench_separator.py
 
+With --kits, the same on each kit's own layout instead (one worker's first --layout-moves moves,
+seed 0: a deterministic run, so a checkout whose moves are the same separates the same layouts
+and makes the same copy moves; run both checkouts at once, one core each, to compare speeds):
+
+    python scripts/bench_separator.py --kits ../shared/esicup/shapes1.json,benchmarks/p8/p8_03.json --repeats 12
+
 (another commit: run the copy inside its checkout, whose root scripts/make_examples.py puts first
 on sys.path; PYTHONPATH alone would still import this one)
 """
@@ -27,11 +33,11 @@ import numpy as np
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 from bench_scaling import kit  # noqa: E402
 
-from hybridnest.instance import instance_from_dict  # noqa: E402
-from hybridnest.instance import Instance  # noqa: E402
+from hybridnest.instance import Instance, instance_from_dict, load_instance  # noqa: E402
 from hybridnest.layout import Layout, layout_cost, rotated_box  # noqa: E402
 from hybridnest.nfp_cache import NFPCache  # noqa: E402
 from hybridnest.search.config import SearchConfig  # noqa: E402
+from hybridnest.search.driver import run_worker  # noqa: E402
 from hybridnest.search.proposals import RotationProposal  # noqa: E402
 from hybridnest.search.separator import Overlaps, compress  # noqa: E402
 from hybridnest.verify import layout_problems  # noqa: E402
@@ -55,35 +61,46 @@ def square_rows(inst: Instance) -> Layout:
     return out
 
 
+def time_compressions(inst: Instance, layout: Layout, repeats: int, cap: float) -> str:
+    """A table row's cells: the set-up's median, the compressions' time, copy moves, moves/s, max RSS."""
+    cache, rotations = NFPCache(inst), RotationProposal(inst, SearchConfig())
+    assert not layout_problems(inst, layout)
+    cost = layout_cost(inst, layout)
+    compress(inst, cache, rotations, layout, cost, RATIO, np.random.default_rng(10**6), lambda: True)  # NFPs, compile
+    setups = []
+    for _ in range(repeats):
+        t0 = time.perf_counter()
+        Overlaps(inst, cache, layout)
+        setups.append(time.perf_counter() - t0)
+    spent, moves = 0.0, 0
+    for seed in range(repeats):
+        t0 = time.perf_counter()
+        _, made = compress(inst, cache, rotations, layout, cost, RATIO, np.random.default_rng(seed),
+                           lambda: time.perf_counter() > t0 + cap)
+        spent, moves = spent + time.perf_counter() - t0, moves + made
+    rss = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024
+    return f"{statistics.median(setups):.3f} s | {spent:.1f} s | {moves} | {moves / spent:.0f} | {rss:.0f} MB"
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--copies", default="24,96,400,1600,3200,12800")
+    ap.add_argument("--kits", help="comma-separated kit files, each separated on its own layout (instead of --copies)")
+    ap.add_argument("--layout-moves", type=int, default=3000, help="with --kits: the moves of the run making the layout")
     ap.add_argument("--repeats", type=int, default=5)
     ap.add_argument("--cap", type=float, default=5.0, help="seconds at most per compression")
     args = ap.parse_args()
-    print("| copies | set-up | compressions | copy moves | moves/s | max RSS |")
-    print("|---:|---:|---:|---:|---:|---:|", flush=True)
+    print(f"| {'kit' if args.kits else 'copies'} | set-up | compressions | copy moves | moves/s | max RSS |")
+    print("|---|---:|---:|---:|---:|---:|", flush=True)
+    if args.kits:
+        for path in args.kits.split(","):
+            inst = load_instance(path)
+            layout = run_worker(inst, 0, 0, None, args.layout_moves, SearchConfig()).layout
+            print(f"| {Path(path).stem} | {time_compressions(inst, layout, args.repeats, args.cap)} |", flush=True)
+        return
     for n in map(int, args.copies.split(",")):
         inst = instance_from_dict(kit(n))
-        cache, rotations = NFPCache(inst), RotationProposal(inst, SearchConfig())
-        layout = square_rows(inst)
-        assert not layout_problems(inst, layout)
-        cost = layout_cost(inst, layout)
-        compress(inst, cache, rotations, layout, cost, RATIO, np.random.default_rng(10**6), lambda: True)  # NFPs, compile
-        setups = []
-        for _ in range(args.repeats):
-            t0 = time.perf_counter()
-            Overlaps(inst, cache, layout)
-            setups.append(time.perf_counter() - t0)
-        spent, moves = 0.0, 0
-        for seed in range(args.repeats):
-            t0 = time.perf_counter()
-            _, made = compress(inst, cache, rotations, layout, cost, RATIO, np.random.default_rng(seed),
-                               lambda: time.perf_counter() > t0 + args.cap)
-            spent, moves = spent + time.perf_counter() - t0, moves + made
-        rss = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024
-        print(f"| {n} | {statistics.median(setups):.3f} s | {spent:.1f} s | {moves} | {moves / spent:.0f} "
-              f"| {rss:.0f} MB |", flush=True)
+        print(f"| {n} | {time_compressions(inst, square_rows(inst), args.repeats, args.cap)} |", flush=True)
 
 
 if __name__ == "__main__":
