@@ -5,7 +5,8 @@ mode's episodes (DESIGN §6).
 `compress` takes one slice out of the box and forgets a separation that fails. A strip explorer
 keeps a trajectory instead: it separates its layout inside the strip of its target length; on
 success the layout is the episode's new best and the target shrinks by SHRINK_STEP (the copies
-beyond a random cut move in); on failure the layout of least overlap joins a pool of infeasible
+beyond a random cut move in), doubled after each success in a row (SHRINK_DOUBLINGS; a doubled
+cut that fails goes back to the last feasible layout for a plain one); on failure the layout of least overlap joins a pool of infeasible
 ones (least overlap first), and the next attempt starts from one drawn from the pool, better
 ones likelier (|N(0, POOL_STDDEV)| of the pool's length), after two large copies swap places
 (the disruption). Each attempt is one step of the episode, so relocations and the episode's
@@ -32,7 +33,10 @@ from .config import SearchConfig
 from .proposals import RotationProposal
 from .separator import least_overlap, swap_large
 
-SHRINK_STEP = 0.001   # sparrow's exploration shrink step: the target length's share cut per success
+SHRINK_STEP = 0.001   # sparrow's exploration shrink step: the target length's share cut per success ...
+SHRINK_DOUBLINGS = 5  # ... doubled after each success in a row, up to 2^this (a sparse start, a lattice's
+                      # shelves or a greedy fill, climbs in tens of steps, not hundreds); a doubled cut that
+                      # fails is taken back for a plain one, not pooled
 COMPRESSION_STEPS = (5e-4, 1e-5)   # sparrow's compression phase: first and last shrink step
 POOL_STDDEV = 0.25    # sparrow's: how strongly a restart favours the pool's least overlap
 
@@ -44,7 +48,8 @@ class StripExplorer:
     cost: float              # the panel cost of the last feasible layout it started from or found
     feasible: Layout         # that layout ...
     feasible_length: float   # ... and its length
-    shrink: bool = True      # the next attempt first shrinks the target (after a success)
+    shrink: bool = True      # the next attempt first shrinks the target (after a success) ...
+    streak: int = 0          # ... by SHRINK_STEP doubled this many times (the successes in a row before it)
     pool: list = field(default_factory=list)   # (overlap, n, layout), least overlap first
 
     @classmethod
@@ -66,7 +71,7 @@ def explore_strip(inst: Instance, cache: NFPCache, rotations: RotationProposal, 
                   rounds: int = SearchConfig.strip_rounds,
                   step: float = SHRINK_STEP, disrupt: bool = True) -> tuple[tuple[Layout, float] | None, int]:
     """One attempt of the explorer `ex` (updated in place), shrinking by `step` of the length
-    after a success, its separator striking after `rounds` rounds without progress (sparrow:
+    after a success (while exploring, doubled after each success in a row), its separator striking after `rounds` rounds without progress (sparrow:
     200, at Rust's speed); a failure is pooled and disrupted, or with `disrupt` False (the
     compression phase) dropped for another cut from the last feasible layout. Returns ((layout,
     panel cost) when it separated at a length below its last feasible one, else None; copy moves
@@ -74,8 +79,9 @@ def explore_strip(inst: Instance, cache: NFPCache, rotations: RotationProposal, 
     layout = ex.layout.copy()
     boxes = copy_boxes(inst, layout)
     x0, y0 = boxes[:, 0].min(), boxes[:, 1].min()
+    doubled = disrupt and ex.shrink and ex.streak > 0
     if ex.shrink:
-        delta = step * ex.length
+        delta = step * ex.length * (2 ** min(ex.streak, SHRINK_DOUBLINGS) if disrupt else 1)
         cut = x0 + rng.random() * ex.length
         layout.translation[(boxes[:, 0] + boxes[:, 2]) / 2 > cut, 0] -= delta
         ex.length -= delta
@@ -86,13 +92,14 @@ def explore_strip(inst: Instance, cache: NFPCache, rotations: RotationProposal, 
         return None, 0
     if overlap <= 0 and not layout_problems(inst, least):
         cost = layout_cost(inst, least)
-        ex.layout, ex.pool, ex.shrink = least, [], True
+        ex.layout, ex.pool, ex.shrink, ex.streak = least, [], True, ex.streak + 1
         ex.feasible, ex.feasible_length = least, ex.length
         if cost < ex.cost * (1 - 1e-12):
             ex.cost = cost
             return (least, cost), max(moves, 1)
         return None, max(moves, 1)
-    if not disrupt:
+    ex.streak = 0
+    if not disrupt or doubled:   # back to the last feasible layout, for a plain cut
         ex.layout, ex.length, ex.shrink = ex.feasible.copy(), ex.feasible_length, True
         return None, max(moves, 1)
     bisect.insort(ex.pool, (overlap, len(ex.pool), least))   # n: ties never compare layouts
