@@ -6,10 +6,10 @@ mode's episodes (DESIGN §6).
 keeps a trajectory instead: it separates its layout inside the strip of its target length; on
 success the layout is the episode's new best and the target shrinks by SHRINK_STEP (the copies
 beyond a random cut move in), doubled after each success in a row (SHRINK_DOUBLINGS; a doubled
-cut that fails goes back to the last feasible layout for a plain one); on failure the layout of least overlap joins a pool of infeasible
-ones (least overlap first), and the next attempt starts from one drawn from the pool, better
-ones likelier (|N(0, POOL_STDDEV)| of the pool's length), after two large copies swap places
-(the disruption). Each attempt is one step of the episode, so relocations and the episode's
+cut that fails goes back to the last feasible layout for a plain one); on failure the layout of
+least overlap joins a pool of infeasible ones (least overlap first), and the next attempt starts
+from one drawn from the pool, better ones likelier (|N(0, POOL_STDDEV)| of the pool's length),
+after two large copies swap places (the disruption). Each attempt is one step of the episode, so relocations and the episode's
 patience still apply; an explorer restarts from the episode's layout when a relocation beat it.
 In the search's final phase the explorer compresses as sparrow's compression phase does: steps
 shrinking from 0.05 % to 0.001 % of the length over the phase, and a failure goes back to the
