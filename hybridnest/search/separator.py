@@ -190,6 +190,13 @@ def _descend(x, y, e, step, limit, lo, hi, grid, edges, first, group, shift, box
 
 
 @numba.njit(cache=True)
+def _pair_shape(root_hull, eps_of, c, cols):
+    """(scale, eps) of copy c's pairs with the copies `cols` (LOSS_EPS): a pair's loss is
+    sqrt(depth^2 + eps^2) x scale; root_hull and eps_of per copy (`Overlaps`)."""
+    return np.sqrt(root_hull[c] * root_hull[cols]), np.maximum(eps_of[c], eps_of[cols])
+
+
+@numba.njit(cache=True)
 def _samples(draws, here, extent, lo, hi):
     """The poses a pose search starts from: `here`, then BOX_SAMPLES uniform in [lo, hi] and the
     rest with the reference point anywhere in the copy's own box (`extent`) around `here`, from
@@ -209,13 +216,12 @@ def _samples(draws, here, extent, lo, hi):
 def _search_pose(samples, lo, hi, side, edges, first, group, shift, boxes, weight, root_hull, eps_of, c, touching):
     """sparrow's Algorithm 6 for copy c at one rotation, against every other copy k (its NFP
     group[k] translated by shift[k], its pair's GLS weight weight[k]; the loss shaped by
-    root_hull and eps_of as `Overlaps.shape` says): evaluate `samples` (translations), refine
+    root_hull and eps_of as `_pair_shape` says): evaluate `samples` (translations), refine
     the best DESCENTS of them no two closer than DISTINCT x `side` by coordinate descent, and
     their best once more with finer steps. Returns (weighted overlap, x, y, the pair losses
     there, 0 against c itself)."""
     K = group.shape[0]
-    scale = np.sqrt(root_hull[c] * root_hull)
-    eps = np.maximum(eps_of[c], eps_of)
+    scale, eps = _pair_shape(root_hull, eps_of, c, np.arange(K))
     weight = weight * scale
     grid = _grid(lo, hi, group, shift, boxes, c)
     m = samples.shape[0]
@@ -336,8 +342,8 @@ class Overlaps:
         return np.where(out > self.touching, out, 0.0)
 
     def shape(self, c: int, cols: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """(scale, eps) of copy c's pairs with `cols`: a loss is sqrt(depth^2 + eps^2) x scale."""
-        return np.sqrt(self.root_hull[c] * self.root_hull[cols]), np.maximum(self.eps_of[c], self.eps_of[cols])
+        """(scale, eps) of copy c's pairs with `cols` (`_pair_shape`)."""
+        return _pair_shape(self.root_hull, self.eps_of, c, np.asarray(cols, dtype=np.int64))
 
     def losses(self, target: tuple | None, points: np.ndarray, c: int,
                shape: tuple[np.ndarray, np.ndarray] | None = None) -> np.ndarray:

@@ -9,8 +9,9 @@ beyond a random cut move in), doubled after each success in a row (SHRINK_DOUBLI
 cut that fails goes back to the last feasible layout for a plain one); on failure the layout of
 least overlap joins a pool of infeasible ones (least overlap first), and the next attempt starts
 from one drawn from the pool, better ones likelier (|N(0, POOL_STDDEV)| of the pool's length),
-after two large copies swap places (the disruption). Each attempt is one step of the episode, so relocations and the episode's
-patience still apply; an explorer restarts from the episode's layout when a relocation beat it.
+after two large copies swap places (the disruption). Each attempt is one step of the episode,
+so relocations and the episode's patience still apply; an explorer restarts from the episode's
+layout when a relocation beat it.
 In the search's final phase the explorer compresses as sparrow's compression phase does: steps
 shrinking from 0.05 % to 0.001 % of the length over the phase, and a failure goes back to the
 last feasible layout for another cut instead of disrupting.
@@ -71,17 +72,18 @@ def explore_strip(inst: Instance, cache: NFPCache, rotations: RotationProposal, 
                   rounds: int = SearchConfig.strip_rounds,
                   step: float = SHRINK_STEP, disrupt: bool = True) -> tuple[tuple[Layout, float] | None, int]:
     """One attempt of the explorer `ex` (updated in place), shrinking by `step` of the length
-    after a success (while exploring, doubled after each success in a row), its separator striking after `rounds` rounds without progress (sparrow:
-    200, at Rust's speed); a failure is pooled and disrupted, or with `disrupt` False (the
-    compression phase) dropped for another cut from the last feasible layout. Returns ((layout,
+    after a success (while exploring, doubled after each success in a row), its separator
+    striking after `rounds` rounds without progress (sparrow: 200, at Rust's speed); a failure
+    is pooled and disrupted, or, after a doubled cut or with `disrupt` False (the compression
+    phase), dropped for another cut from the last feasible layout. Returns ((layout,
     panel cost) when it separated at a length below its last feasible one, else None; copy moves
     made, 0 when a copy fits the strip at no rotation, so the explorer is done)."""
     layout = ex.layout.copy()
     boxes = copy_boxes(inst, layout)
     x0, y0 = boxes[:, 0].min(), boxes[:, 1].min()
-    doubled = disrupt and ex.shrink and ex.streak > 0
+    doublings = min(ex.streak, SHRINK_DOUBLINGS) if disrupt and ex.shrink else 0
     if ex.shrink:
-        delta = step * ex.length * (2 ** min(ex.streak, SHRINK_DOUBLINGS) if disrupt else 1)
+        delta = step * ex.length * 2 ** doublings
         cut = x0 + rng.random() * ex.length
         layout.translation[(boxes[:, 0] + boxes[:, 2]) / 2 > cut, 0] -= delta
         ex.length -= delta
@@ -99,7 +101,7 @@ def explore_strip(inst: Instance, cache: NFPCache, rotations: RotationProposal, 
             return (least, cost), max(moves, 1)
         return None, max(moves, 1)
     ex.streak = 0
-    if not disrupt or doubled:   # back to the last feasible layout, for a plain cut
+    if not disrupt or doublings:   # back to the last feasible layout, for a plain cut
         ex.layout, ex.length, ex.shrink = ex.feasible.copy(), ex.feasible_length, True
         return None, max(moves, 1)
     bisect.insort(ex.pool, (overlap, len(ex.pool), least))   # n: ties never compare layouts
