@@ -144,9 +144,27 @@ def _grid(lo, hi, group, shift, boxes, skip):
 
 
 @numba.njit(cache=True)
+def _pair_loss(d, eps):
+    """A pair's loss at penetration depth d > 0 before its scale and weight: sqrt(d^2 + eps^2)
+    (LOSS_EPS; sparrow's shaped penetration, never 0 for an overlap however shallow)."""
+    return np.sqrt(d * d + eps * eps)
+
+
+@numba.njit(cache=True)
+def _shaped(depths, scale, eps):
+    """(m, K) pair losses from (m, K) depths (0: apart) and the K pairs' scale and eps."""
+    out = np.zeros(depths.shape)
+    for i in range(depths.shape[0]):
+        for k in range(depths.shape[1]):
+            if depths[i, k] > 0:
+                out[i, k] = _pair_loss(depths[i, k], eps[k]) * scale[k]
+    return out
+
+
+@numba.njit(cache=True)
 def _energy(px, py, grid, edges, first, group, shift, boxes, weight, eps, touching, bound):
     """Weighted loss of the moving copy at (px, py) inside the grid's range: the sum of weight[k]
-    x sqrt(depth^2 + eps[k]^2) over the polygons k it lies deeper than `touching` in (the scale
+    x _pair_loss(depth, eps[k]) over the polygons k it lies deeper than `touching` in (the scale
     of LOSS_EPS folded into the weights); stops early once it reaches `bound` (then some value
     at least `bound`)."""
     origin, nx, ny, start, members = grid
@@ -159,7 +177,7 @@ def _energy(px, py, grid, edges, first, group, shift, boxes, weight, eps, touchi
         g = group[k]
         d = _depth(px - shift[k, 0], py - shift[k, 1], edges, first[g], first[g + 1], boxes[g])
         if d > touching:
-            total += weight[k] * np.sqrt(d * d + eps[k] * eps[k])
+            total += weight[k] * _pair_loss(d, eps[k])
             if total >= bound:
                 return total
     return total
@@ -192,7 +210,7 @@ def _descend(x, y, e, step, limit, lo, hi, grid, edges, first, group, shift, box
 @numba.njit(cache=True)
 def _pair_shape(root_hull, eps_of, c, cols):
     """(scale, eps) of copy c's pairs with the copies `cols` (LOSS_EPS): a pair's loss is
-    sqrt(depth^2 + eps^2) x scale; root_hull and eps_of per copy (`Overlaps`)."""
+    _pair_loss(depth, eps) x scale; root_hull and eps_of per copy (`Overlaps`)."""
     return np.sqrt(root_hull[c] * root_hull[cols]), np.maximum(eps_of[c], eps_of[cols])
 
 
@@ -260,7 +278,7 @@ def _search_pose(samples, lo, hi, side, edges, first, group, shift, boxes, weigh
             g = group[k]
             d = _depth(x - shift[k, 0], y - shift[k, 1], edges, first[g], first[g + 1], boxes[g])
             if d > touching:
-                losses[k] = np.sqrt(d * d + eps[k] * eps[k]) * scale[k]
+                losses[k] = _pair_loss(d, eps[k]) * scale[k]
     return e_best, x, y, losses
 
 
@@ -290,7 +308,7 @@ class Overlaps:
         self.restore(layout, None)
         n = len(inst.copies)
         self.weight = PairTable(n, 1.0)
-        # a pair's loss is sqrt(depth^2 + eps^2) x scale (LOSS_EPS, `shape`): per copy its sqrt(hull) and eps
+        # a pair's loss is _pair_loss(depth, eps) x scale (LOSS_EPS, `shape`): per copy its sqrt(hull) and eps
         self.root_hull = np.sqrt(inst.item_hull_areas)[inst.copies_array]
         self.eps_of = LOSS_EPS * inst.item_diameters[inst.copies_array]
         # only pairs whose boxes meet (grown by both collision pads) can overlap; each pair once
@@ -353,7 +371,7 @@ class Overlaps:
         if target is None:
             return d
         scale, eps = shape or self.shape(c, target[-1])
-        return np.where(d > 0, np.sqrt(d ** 2 + eps ** 2) * scale, 0.0)
+        return _shaped(d, scale, eps)
 
     def total(self) -> float:
         return self.loss.total()
