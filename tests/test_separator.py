@@ -1,6 +1,8 @@
 """The separator: penetration depths match shapely, overlaps get resolved, compression only ever
 returns valid, strictly smaller layouts."""
 
+import json
+
 import numpy as np
 import pytest
 import shapely
@@ -15,8 +17,8 @@ from hybridnest.verify import layout_problems
 from hybridnest.search.config import SearchConfig
 from hybridnest.search.proposals import RotationProposal
 from hybridnest.search.pair_table import PairTable
-from hybridnest.search.separator import (Overlaps, compress, draw_slice, least_overlap, separate, shrinkable_axes,
-                                         swap_large)
+from hybridnest.search.separator import (Overlaps, compress, draw_slice, least_overlap, reshape, separate,
+                                         shrinkable_axes, swap_large)
 
 from conftest import EXAMPLES, star
 
@@ -256,3 +258,47 @@ def test_a_slice_taken_where_asked_is_the_one_drawn_there():
     two = Layout(np.zeros(2), np.array([[0.0, 0.0], [10.0, 0.0]]))
     assert compress(strip, NFPCache(strip), RotationProposal(strip, SearchConfig()), two, layout_cost(strip, two),
                     0.01, np.random.default_rng(0), lambda: False, slice_at=(1, 0.5)) == (None, 0)
+
+
+def test_reshape_puts_a_row_of_squares_in_a_square_box():
+    """Four unit squares in a row, reshaped to a quarter of the aspect with 10 % more area: a
+    valid layout inside a box of 2.1 x 2.1 (the row's 4 x 1 widened by sqrt(1/4), heightened by
+    sqrt(4), both by sqrt(1.1))."""
+    square = {"outline": [[0, 0], [1, 0], [1, 1], [0, 1]], "quantity": 4, "rotations": [0]}
+    inst = load_instance({"items": [square]})
+    row = Layout(np.zeros(4), np.array([[float(i), 0.0] for i in range(4)]))
+    assert not layout_problems(inst, row)
+    cache, rotations = NFPCache(inst), RotationProposal(inst, SearchConfig())
+    step, moves = reshape(inst, cache, rotations, row, 0.25, 0.1, np.random.default_rng(0), lambda: False)
+    assert step is not None and moves > 0
+    layout, cost = step
+    assert not layout_problems(inst, layout)
+    box = bounding_box(inst, layout)
+    side = 2 * np.sqrt(1.1)
+    assert (box[2:] - box[:2] <= side + 1e-9).all() and (box[:2] >= -1e-9).all()
+    assert cost == pytest.approx(layout_cost(inst, layout))
+
+
+def test_stale_episodes_of_a_few_parts_go_on_once_in_another_box_shape(monkeypatch):
+    """With reshape_share 1 every stale episode of an 8-part kit reshapes once (aspects within
+    reshape_max either way) and the search stays valid (HYBRIDNEST_CHECKS asserts every step);
+    a bounded panel never reshapes."""
+    import hybridnest.search.driver as driver
+
+    aspects = []
+
+    def counted(inst, cache, rotations, layout, aspect, *rest):
+        aspects.append(aspect)
+        return reshape(inst, cache, rotations, layout, aspect, *rest)
+
+    monkeypatch.setattr(driver, "reshape", counted)
+    cfg = SearchConfig(reshape_share=1.0, episode_patience=8)
+    inst = load_instance(EXAMPLES / "pcb8.json")
+    res = driver.run_worker(inst, 0, 0, None, 2000, cfg)
+    assert len(aspects) >= 2 and all(0.5 <= a <= 2.0 for a in aspects)
+    assert not layout_problems(inst, res.layout)
+    aspects.clear()
+    bounded = load_instance({**json.loads((EXAMPLES / "pcb8.json").read_text()),
+                             "panel": {"max_width": 1000, "max_height": 1000}})
+    driver.run_worker(bounded, 0, 0, None, 200, cfg)
+    assert not aspects

@@ -13,6 +13,10 @@ class SearchConfig:
     elite_rate: float = 0.3         # the seed: 30 % of episode starts resample the elite buffer
     elite_tournament: int = 1       # ... each from the best of this many uniform draws (1: the seed's one draw;
                                     # where the critic picks, prior_elites, it picks among its own draws)
+    reshape_share: float = 0.0      # share of stale episodes that go on once more in a box of another aspect,
+    reshape_max: float = 2.0        # x1/reshape_max to x reshape_max (log-uniform), of this much more area
+    reshape_slack: float = 0.03     # (separator.reshape): on unbounded panels of at most reshape_copies
+    reshape_copies: int = 16        # copies (more copies keep their lattices' structure)
     final_share: float = 0.2        # the last part of the budget starts every episode from the best layout
     aspect_starts: float = 0.5      # share of constructive starts aimed at a box shape (construct.py) ...
     aspect_max: float = 2.0         # ... of aspect ratio drawn log-uniformly in [1, aspect_max]
@@ -95,6 +99,8 @@ class SearchConfig:
                              "and elite_tournament must be >= 1")
         if not 0 <= cfg.prior_angles <= 1 or not 0 <= cfg.edge_rotation <= 1 or cfg.edge_count < 1:
             raise ValueError("prior_angles and edge_rotation must be in [0, 1], edge_count >= 1")
+        if not 0 <= cfg.reshape_share <= 1 or cfg.reshape_max < 1 or cfg.reshape_slack < 0:
+            raise ValueError("reshape_share must be in [0, 1], reshape_max >= 1 and reshape_slack >= 0")
         if cfg.prior_temperature < 0:
             raise ValueError(f"prior_temperature must be >= 0, got {cfg.prior_temperature!r}")
         return cfg

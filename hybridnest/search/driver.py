@@ -6,16 +6,19 @@ constructive layout, and runs until `episode_patience` moves in a row found no b
 moves; benchmarks/README.md). It applies relocate and ruin-and-recreate moves, accepting those that do
 not raise the panel cost, and compressions (hybridnest/search/separator.py: shrink the box, resolve the
 overlaps) for a share of the time, kept when they succeed: a memetic mix, relocation explores
-structures and compression tightens each episode's. With a policy (`SearchConfig.policy`),
-`policy_episodes` episodes advance in lock-step and a share of their moves comes from the
-policy, batched; the policy may also rank the heuristic's own draws of copies and rotations
-(`prior_copies`, `prior_rotations`, `prior_moves`: policy_proposals.PolicyProposer.prior,
-read from an episode's layout when it changed, at most every `prior_every` moves) and the
-elite an episode restarts from (`prior_elites`); and, read once per solve, a share of its
-rotation proposals (`prior_angles`: PolicyProposer.angle_weights). Episode results feed the
-elite buffer; in the last `final_share` of the budget every episode starts from its best
-(which holds the other workers' best too), as sparrow ends with a compression phase on its best
-layout. Stops at the deadline, after a fixed number of moves (deterministic runs), or when told to.
+structures and compression tightens each episode's. On a kit of a few parts an episode that
+went stale goes on once more from its best put in a box of another aspect (`reshape_share`,
+separator.reshape): compression only tightens the box shape an episode settled in. With a
+policy (`SearchConfig.policy`), `policy_episodes` episodes advance in lock-step and a share of
+their moves comes from the policy, batched; the policy may also rank the heuristic's own draws
+of copies and rotations (`prior_copies`, `prior_rotations`, `prior_moves`:
+policy_proposals.PolicyProposer.prior, read from an episode's layout when it changed, at most
+every `prior_every` moves) and the elite an episode restarts from (`prior_elites`); and, read
+once per solve, a share of its rotation proposals (`prior_angles`: PolicyProposer.angle_weights).
+Episode results feed the elite buffer; in the last `final_share` of the budget every episode
+starts from its best (which holds the other workers' best too), as sparrow ends with a
+compression phase on its best layout. Stops at the deadline, after a fixed number of moves
+(deterministic runs), or when told to.
 """
 
 from __future__ import annotations
@@ -38,7 +41,7 @@ from .config import SearchConfig
 from .elite_buffer import EliteBuffer
 from .policy_proposals import PriorReading
 from .proposals import RotationProposal, heuristic_move, not_worse
-from .separator import compress, draw_slice, shrinkable_axes
+from .separator import compress, draw_slice, reshape, shrinkable_axes
 from .strip import StripExplorer, compression_step, explore_strip
 
 COMPRESS_RANGE = 20.0   # compression slices are log-uniform in [compress_ratio / 20, compress_ratio]
@@ -86,6 +89,7 @@ class Episode:
     prior: PriorReading | None = None    # the learned prior's latest reading ...
     prior_of: Layout | None = None       # ... of this layout ...
     prior_at: int = 0                    # ... at this move
+    reshaped: bool = False               # it went on once in a box of another shape (separator.reshape)
     axis_record: np.ndarray = field(default_factory=lambda: np.zeros((2, 2)))   # per axis: separated, tried
 
 
@@ -183,6 +187,10 @@ def run_worker(inst: Instance, seed: int, worker: int, budget_s: float | None, m
         mine, other = best_of_start[kind], best_of_start["construct" if kind == "lattice" else "lattice"]
         return not mine or not other or mine >= other
 
+    # a few parts settle in one box shape (columns, say) that compression only tightens; sparrow's
+    # strip heights visit others: a stale episode goes on once in another (separator.reshape)
+    reshapes = cfg.reshape_share > 0 and not inst.panel.bounded and 1 < len(inst.copies) <= cfg.reshape_copies
+
     def begin() -> Episode | None:
         start = "elite"
         # worker 0 starts from a lattice at once (a layout in a second), every worker where copies repeat
@@ -252,6 +260,14 @@ def run_worker(inst: Instance, seed: int, worker: int, budget_s: float | None, m
     episodes: list[Episode | None] = [None] * (cfg.policy_episodes if policy_moves else 1)
     while not out_of_budget():
         for e, ep in enumerate(episodes):
+            if ep is not None and ep.stale >= cfg.episode_patience and reshapes and not ep.reshaped \
+                    and not in_final_phase() and rng.random() < cfg.reshape_share:
+                ep.reshaped = True
+                step, made = reshape(inst, cache, rotations, ep.best_layout, cfg.reshape_max ** rng.uniform(-1, 1),
+                                     cfg.reshape_slack, rng, out_of_budget)
+                res.moves += made
+                if step is not None:
+                    (ep.layout, ep.cost), ep.stale = step, 0
             if ep is None or ep.stale >= cfg.episode_patience:
                 if ep is not None:
                     res.episodes += 1

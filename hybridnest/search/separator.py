@@ -598,3 +598,24 @@ def compress(inst: Instance, cache: NFPCache, rotations: RotationProposal, layou
         return None, moves
     new_cost = layout_cost(inst, separated)
     return ((separated, new_cost) if new_cost < cost * (1 - 1e-12) else None), moves
+
+
+def reshape(inst: Instance, cache: NFPCache, rotations: RotationProposal, layout: Layout, aspect: float,
+            slack: float, rng: np.random.Generator,
+            should_stop: Callable[[], bool]) -> tuple[tuple[Layout, float] | None, int]:
+    """The layout in a box of another shape: its width x sqrt(aspect), its height / sqrt(aspect),
+    both grown by sqrt(1 + slack); the copies' centres spread and squeezed alike, then
+    separated. A box shape the search drifted away from (a few parts settle in columns) is one
+    that sparrow's strip heights visit; the episode's compressions then tighten it. Returns
+    ((layout, panel cost) or None when it did not separate, copy moves made)."""
+    boxes = copy_boxes(inst, layout)
+    lo, hi = boxes[:, :2].min(axis=0), boxes[:, 2:].max(axis=0)
+    stretch = np.array([np.sqrt(aspect), 1 / np.sqrt(aspect)])
+    size = (hi - lo) * stretch * np.sqrt(1 + slack)
+    centre = (boxes[:, :2] + boxes[:, 2:]) / 2
+    out = layout.copy()
+    out.translation += lo + (centre - lo) * stretch * np.sqrt(1 + slack) - centre
+    separated, moves = separate(inst, cache, rotations, out, np.concatenate([lo, lo + size]), rng, should_stop)
+    if separated is None or layout_problems(inst, separated):
+        return None, moves
+    return (separated, layout_cost(inst, separated)), moves
