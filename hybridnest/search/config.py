@@ -13,10 +13,10 @@ class SearchConfig:
     elite_rate: float = 0.3         # the seed: 30 % of episode starts resample the elite buffer
     elite_tournament: int = 1       # ... each from the best of this many uniform draws (1: the seed's one draw;
                                     # where the critic picks, prior_elites, it picks among its own draws)
-    reshape_share: float = 0.0      # share of stale episodes that go on once more in a box of another aspect,
-    reshape_max: float = 2.0        # x1/reshape_max to x reshape_max (log-uniform), of this much more area
-    reshape_slack: float = 0.03     # (separator.reshape): on unbounded panels of at most reshape_copies
-    reshape_copies: int = 16        # copies (more copies keep their lattices' structure)
+    reshape_share: float = 0.0      # share of stale episodes that go on once more from their best in a box of
+    reshape_max: float = 2.0        # another aspect, x1/reshape_max to x reshape_max (log-uniform), with
+    reshape_slack: float = 0.03     # this much more area (separator.reshape); only on unbounded panels of
+    reshape_copies: int = 16        # at most this many copies (more keep their lattices' structure)
     final_share: float = 0.2        # the last part of the budget starts every episode from the best layout
     aspect_starts: float = 0.5      # share of constructive starts aimed at a box shape (construct.py) ...
     aspect_max: float = 2.0         # ... of aspect ratio drawn log-uniformly in [1, aspect_max]
