@@ -610,12 +610,12 @@ def reshape(inst: Instance, cache: NFPCache, rotations: RotationProposal, layout
     ((layout, panel cost) or None when it did not separate, copy moves made)."""
     boxes = copy_boxes(inst, layout)
     lo, hi = boxes[:, :2].min(axis=0), boxes[:, 2:].max(axis=0)
-    stretch = np.array([np.sqrt(aspect), 1 / np.sqrt(aspect)])
-    size = (hi - lo) * stretch * np.sqrt(1 + slack)
+    stretch = np.array([np.sqrt(aspect), 1 / np.sqrt(aspect)]) * np.sqrt(1 + slack)   # the box's and the centres'
     centre = (boxes[:, :2] + boxes[:, 2:]) / 2
     out = layout.copy()
-    out.translation += lo + (centre - lo) * stretch * np.sqrt(1 + slack) - centre
-    separated, moves = separate(inst, cache, rotations, out, np.concatenate([lo, lo + size]), rng, should_stop)
+    out.translation += lo + (centre - lo) * stretch - centre
+    separated, moves = separate(inst, cache, rotations, out, np.concatenate([lo, lo + (hi - lo) * stretch]), rng,
+                                should_stop)
     if separated is None or layout_problems(inst, separated):
         return None, moves
     return (separated, layout_cost(inst, separated)), moves
