@@ -43,6 +43,15 @@ DENSE_OUTLINE = 200
 DENSE_INFLATION = 5e-2
 DENSE_DEVIATION = 2e-2
 
+# A collision shape whose no-fit polygon with itself would have more than NFP_CROSSINGS crossing
+# pairs of convolution segments (nfp.convolution_crossings, CROSSING_SAMPLES pairs drawn) is
+# simplified further, the area and distance bounds doubling each round, until it has fewer: a
+# star of 100 deep teeth (2e6 crossings) took 11 s and 150 teeth 72 s and 3 GB per NFP, and a
+# solve of a 5 s budget ran for minutes. Every benchmark outline is below 2.3e4 (the dense
+# tier's coastlines, 0.05 s per NFP), so none of them changes.
+NFP_CROSSINGS = 1e5
+CROSSING_SAMPLES = 20000
+
 # Every collision shape is its outline offset outward by this (relative) margin, so placements
 # that touch on a no-fit-polygon boundary still leave the true outlines strictly apart, far
 # above Clipper2's rounding (see CLIPPER_RANGE). The verifier can then be strict.

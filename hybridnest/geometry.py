@@ -60,11 +60,32 @@ def convex_hull(points: np.ndarray) -> np.ndarray:
     return np.roll(ring, -int(np.lexsort((ring[:, 1], ring[:, 0]))[0]), axis=0)
 
 
+@numba.njit(cache=True)
+def _calipers(hull):
+    """The largest squared distance between two vertices of a strictly convex CCW polygon, by
+    rotating calipers (Shamos): each edge's farthest vertex advances monotonically around."""
+    h = hull.shape[0]
+    best, j = 0.0, 1
+    for i in range(h):
+        a, b = hull[i], hull[(i + 1) % h]
+        ex, ey = b[0] - a[0], b[1] - a[1]
+        for _ in range(h):   # the vertex farthest from edge i's line
+            c, d = hull[j % h], hull[(j + 1) % h]
+            if ex * (d[1] - c[1]) - ey * (d[0] - c[0]) <= 0:
+                break
+            j += 1
+        c = hull[j % h]
+        best = max(best, (c[0] - a[0]) ** 2 + (c[1] - a[1]) ** 2, (c[0] - b[0]) ** 2 + (c[1] - b[1]) ** 2)
+    return best
+
+
 def diameter(points: np.ndarray) -> float:
-    """Longest distance between two vertices."""
-    hull = convex_hull(points)
-    d = hull[:, None, :] - hull[None, :, :]
-    return float(np.sqrt((d ** 2).sum(-1).max()))
+    """Longest distance between two vertices (in linear memory: a finely flattened round board
+    has tens of thousands)."""
+    hull = np.ascontiguousarray(convex_hull(points), dtype=np.float64)
+    if len(hull) < 3:   # one point, or a segment's two ends
+        return float(np.hypot(*(hull[-1] - hull[0])))
+    return float(np.sqrt(_calipers(hull)))
 
 
 def min_area_rect_angle(points: np.ndarray) -> float:

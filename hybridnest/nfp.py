@@ -157,6 +157,40 @@ def convolution_segments(P, Q, forward_only):
     return src[:cnt], dst[:cnt]
 
 
+@numba.njit(inline="always")
+def _xorshift(state):
+    state ^= state << np.uint64(13)
+    state ^= state >> np.uint64(7)
+    return state ^ (state << np.uint64(17))
+
+
+@numba.njit(cache=True)
+def convolution_crossings(P, Q, samples):
+    """About how many pairs of the reduced convolution's segments of rings P and Q cross: the
+    share of `samples` pairs drawn that cross, times all pairs. A no-fit polygon's time follows
+    its arrangement's size, and so this count, more than the vertices (a gear against itself:
+    every tooth's edges cross every other tooth's). The draws are a fixed sequence (xorshift),
+    so collision shapes do not depend on a seed."""
+    src, dst = convolution_segments(P, Q, True)
+    n, m = src.shape[0], Q.shape[0]
+    if n < 2:
+        return 0.0
+    state = np.uint64(88172645463325252)
+    hits = 0
+    for _ in range(samples):
+        state = _xorshift(state)
+        i = np.int64(state % np.uint64(n))
+        state = _xorshift(state)
+        j = np.int64(state % np.uint64(n))
+        a, b, c, d = src[i], dst[i], src[j], dst[j]
+        if i != j and _segments_cross(P[a // m, 0] + Q[a % m, 0], P[a // m, 1] + Q[a % m, 1],
+                                      P[b // m, 0] + Q[b % m, 0], P[b // m, 1] + Q[b % m, 1],
+                                      P[c // m, 0] + Q[c % m, 0], P[c // m, 1] + Q[c % m, 1],
+                                      P[d // m, 0] + Q[d % m, 0], P[d // m, 1] + Q[d % m, 1]):
+            hits += 1
+    return hits / samples * n * (n - 1) / 2
+
+
 @numba.njit(cache=True)
 def convolution(P, Q):
     """Full convolution of two closed rings; returns (points, cycle_starts) or an empty start

@@ -18,10 +18,11 @@ import numba
 import numpy as np
 import shapely
 
-from .constants import CLIPPER_RANGE, COLLISION_MARGIN, DENSE_DEVIATION, DENSE_INFLATION, DENSE_OUTLINE, ORIENTED_NFPS, PACKED_NFPS
+from .constants import (CLIPPER_RANGE, COLLISION_MARGIN, CROSSING_SAMPLES, DENSE_DEVIATION, DENSE_INFLATION,
+                        DENSE_OUTLINE, NFP_CROSSINGS, ORIENTED_NFPS, PACKED_NFPS)
 from .geometry import Ring, diameter, offset_polygon, packed_rings, signed_area
 from .instance import Instance
-from .nfp import Shape, no_fit_polygon
+from .nfp import Shape, convolution_crossings, no_fit_polygon
 from .simplify import inflated
 
 
@@ -35,6 +36,20 @@ def collision_rings(inst: Instance, k: int, scale: float) -> list[Ring]:
     if len(it.outline) + sum(len(h) for h in it.holes) > DENSE_OUTLINE:
         # simplified after growing: the grow has already filled notches narrower than the spacing
         rings = inflated(rings, DENSE_OUTLINE, DENSE_INFLATION, DENSE_DEVIATION * diameter(it.outline))
+    return _tamed(rings, diameter(it.outline))
+
+
+def _tamed(rings: list[Ring], size: float) -> list[Ring]:
+    """`rings` simplified further, by adding material only, until their no-fit polygon with
+    themselves has at most NFP_CROSSINGS crossings (a gear's teeth): each round takes away a
+    fifth of the vertices, within twice the area and distance bounds of the round before (after
+    16 rounds they bound nothing)."""
+    area_ratio, deviation = DENSE_INFLATION, DENSE_DEVIATION
+    for _ in range(16):
+        if convolution_crossings(rings[0], np.ascontiguousarray(-rings[0]), CROSSING_SAMPLES) <= NFP_CROSSINGS:
+            break
+        rings = inflated(rings, int(0.8 * sum(len(r) for r in rings)), area_ratio, deviation * size)
+        area_ratio, deviation = 2 * area_ratio, 2 * deviation
     return rings
 
 

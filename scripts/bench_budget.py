@@ -3,8 +3,10 @@
 Each run is the command a user types, timed from before its process starts to after it exits
 (imports, reading the kit, worker start, the final verification and the written files included),
 against its reference, the budget: the target is at most B + 0.5 s for B >= 5 s, B + 1 s below.
-The kits: two shipped examples and a kit of dense outlines (flattened curves, 2,500-3,000
-vertices each, written here). Runs go one at a time.
+The kits: two shipped examples, a kit of dense outlines (flattened curves, 2,500-3,000
+vertices each) and one of gears (100 and 150 deep teeth, whose no-fit polygons with themselves
+took 11 and 72 s before their collision shapes were simplified for it: NFP_CROSSINGS), both
+written here. Runs go one at a time.
 
 `--copies N,...` times instead panel orders of N copies of one 50 x 30 board at 2 mm spacing
 (written here): thousands of copies, beyond the orders tier, where the budget must still hold.
@@ -44,6 +46,18 @@ def dense_kit(path: Path) -> Path:
     return path
 
 
+def gear_kit(path: Path) -> Path:
+    """Spur-like gears of 100 and 150 sharp teeth half their radius deep, 3 and 2 copies, 0.5 mm apart."""
+    items = []
+    for k, (radius, teeth, copies) in enumerate([(10.0, 100, 3), (15.0, 150, 2)]):
+        t = [math.pi * i / teeth for i in range(2 * teeth)]
+        r = [radius * (1.0 if i % 2 == 0 else 0.5) for i in range(2 * teeth)]
+        items.append({"id": f"gear{teeth}", "quantity": copies,
+                      "outline": [[ri * math.cos(a), ri * math.sin(a)] for ri, a in zip(r, t)]})
+    path.write_text(json.dumps({"name": "gears", "units": "mm", "spacing": 0.5, "items": items}))
+    return path
+
+
 def board_order(path: Path, copies: int) -> Path:
     """`copies` copies of one 50 x 30 board, 2 mm apart."""
     path.write_text(json.dumps({"name": f"board{copies}", "units": "mm", "spacing": 2.0, "items": [
@@ -75,7 +89,8 @@ def clear_kernel_cache() -> int:
 
 def budget_table(budgets: list[float], workers: int | None, folder: Path, copies: list[int]) -> None:
     kits = [board_order(folder / f"board{n}.json", n) for n in copies] or \
-        [ROOT / "examples" / "pcb4.json", ROOT / "examples" / "pcb8.json", dense_kit(folder / "dense.json")]
+        [ROOT / "examples" / "pcb4.json", ROOT / "examples" / "pcb8.json", dense_kit(folder / "dense.json"),
+         gear_kit(folder / "gears.json")]
     timed_solve(ROOT / "examples" / "pcb4.json", "1", workers, folder / "warm.json")   # a warm kernel cache for every row
     print("| kit | budget | wall (process start to exit) | over budget | target | occupancy |")
     print("|---|---:|---:|---:|---:|---:|")

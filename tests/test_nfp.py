@@ -1,6 +1,7 @@
 """Property tests of the no-fit polygon engine against shapely (DESIGN §4)."""
 
 import numpy as np
+import pytest
 import shapely
 from hypothesis import example, given, settings
 from hypothesis import strategies as st
@@ -183,6 +184,47 @@ def test_dense_outlines_get_simpler_collision_shapes_that_still_contain_them(n, 
     assert sum(len(r) for r in rings) <= DENSE_OUTLINE
     grown = shapely.Polygon(outline, [hole]).buffer(spacing / 2, quad_segs=32)
     assert shapely.Polygon(rings[0], rings[1:]).buffer(1e-9).contains(grown)
+
+
+def gear(teeth: int, depth: float) -> np.ndarray:
+    """A star of `teeth` sharp teeth, `depth` x its radius deep, CCW."""
+    t = np.arange(2 * teeth) * (np.pi / teeth)
+    r = np.where(np.arange(2 * teeth) % 2 == 0, 10.0, 10.0 * (1 - depth))
+    return np.column_stack([r * np.cos(t), r * np.sin(t)])
+
+
+@pytest.mark.parametrize("teeth", [100, 150])
+def test_a_gear_s_collision_shape_loses_teeth_until_its_nfp_is_cheap(teeth):
+    # 100 deep teeth: 2e6 crossings in the NFP with itself, 11 s and 0.7 GB; 150: 72 s and 3 GB
+    from hybridnest.constants import CLIPPER_RANGE, CROSSING_SAMPLES, NFP_CROSSINGS
+    from hybridnest.instance import instance_from_dict
+    from hybridnest.nfp_cache import NFPCache, collision_rings
+
+    inst = instance_from_dict({"name": "gears", "spacing": 0.2, "items": [
+        {"id": "gear", "outline": gear(teeth, 0.5).tolist(), "quantity": 2}]})
+    rings = collision_rings(inst, 0, CLIPPER_RANGE / inst.length_scale)
+    ring = np.ascontiguousarray(rings[0])
+    assert nfp_module.convolution_crossings(ring, np.ascontiguousarray(-ring), CROSSING_SAMPLES) <= NFP_CROSSINGS
+    assert len(ring) < 2 * teeth
+    grown = shapely.Polygon(gear(teeth, 0.5)).buffer(0.1, quad_segs=32)
+    assert shapely.Polygon(ring).buffer(1e-9).contains(grown)   # material only added
+    cache = NFPCache(inst)
+    check_nfp(cache.shapes[0].rings, cache.shapes[0].rotated(37.5).rings, seed=teeth)
+
+
+def test_outlines_of_cheap_nfps_keep_their_collision_shapes():
+    from hybridnest.constants import CLIPPER_RANGE
+    from hybridnest.geometry import offset_polygon
+    from hybridnest.instance import instance_from_dict
+    from hybridnest.nfp_cache import collision_rings
+
+    outlines = [star(120, 5), gear(40, 0.3), [[0, 0], [12, 0], [12, 4], [4, 4], [4, 12], [0, 12]]]
+    inst = instance_from_dict({"name": "kit", "spacing": 0.5, "items": [
+        {"id": str(k), "outline": np.asarray(o).tolist()} for k, o in enumerate(outlines)]})
+    scale = CLIPPER_RANGE / inst.length_scale
+    for k, it in enumerate(inst.items):
+        plain = offset_polygon(it.outline, [], inst.spacing / 2 + 1e-6 * inst.length_scale, scale)
+        assert [len(r) for r in collision_rings(inst, k, scale)] == [len(r) for r in plain]
 
 
 @settings(max_examples=20, deadline=None)

@@ -61,6 +61,17 @@ def test_convex_hull_is_convex_counter_clockwise_and_holds_every_point(seed, n):
     assert all(inside) and signed_area(hull) > 0
 
 
+@settings(max_examples=60, deadline=None)
+@given(st.integers(0, 10**6), st.integers(1, 60), st.booleans())
+def test_diameter_is_the_longest_distance_between_two_vertices(seed, n, rounded):
+    from hybridnest.geometry import diameter
+
+    points = np.random.default_rng(seed).normal(size=(n, 2)) * 10
+    points = np.round(points) if rounded else points   # repeats, collinear runs, single points
+    d = points[:, None, :] - points[None, :, :]
+    assert np.isclose(diameter(points), np.sqrt((d ** 2).sum(-1).max()), rtol=1e-12, atol=1e-12)
+
+
 def test_layout_hull_is_the_hull_of_the_placed_outlines():
     from hybridnest.layout import layout_hull, placed_rings
 
