@@ -88,20 +88,65 @@ def diameter(points: np.ndarray) -> float:
     return float(np.sqrt(_calipers(hull)))
 
 
+@numba.njit(cache=True)
+def _edge_boxes(hull):
+    """For each edge of a strictly convex CCW polygon, the area of the smallest rectangle with a
+    side along it, by rotating calipers (Toussaint): the vertices farthest ahead, behind and
+    across each edge advance monotonically around, so all of them cost linear time."""
+    h = hull.shape[0]
+    out = np.empty(h)
+    ahead, behind, across = 0, 0, 0
+    for i in range(h):
+        a, b = hull[i], hull[(i + 1) % h]
+        length = math.hypot(b[0] - a[0], b[1] - a[1])
+        ux, uy = (b[0] - a[0]) / length, (b[1] - a[1]) / length
+        if i == 0:   # the first edge's extremes by a scan, each later edge's by advancing them
+            for j in range(h):
+                p = hull[j]
+                if ux * p[0] + uy * p[1] > ux * hull[ahead, 0] + uy * hull[ahead, 1]:
+                    ahead = j
+                if ux * p[0] + uy * p[1] < ux * hull[behind, 0] + uy * hull[behind, 1]:
+                    behind = j
+                if ux * p[1] - uy * p[0] > ux * hull[across, 1] - uy * hull[across, 0]:
+                    across = j
+        for _ in range(h):
+            q = hull[(ahead + 1) % h]
+            if ux * q[0] + uy * q[1] <= ux * hull[ahead, 0] + uy * hull[ahead, 1]:
+                break
+            ahead = (ahead + 1) % h
+        for _ in range(h):
+            q = hull[(across + 1) % h]
+            if ux * q[1] - uy * q[0] <= ux * hull[across, 1] - uy * hull[across, 0]:
+                break
+            across = (across + 1) % h
+        for _ in range(h):
+            q = hull[(behind + 1) % h]
+            if ux * q[0] + uy * q[1] >= ux * hull[behind, 0] + uy * hull[behind, 1]:
+                break
+            behind = (behind + 1) % h
+        width = ux * (hull[ahead, 0] - hull[behind, 0]) + uy * (hull[ahead, 1] - hull[behind, 1])
+        height = ux * (hull[across, 1] - a[1]) - uy * (hull[across, 0] - a[0])
+        out[i] = width * height
+    return out
+
+
 def min_area_rect_angle(points: np.ndarray) -> float:
     """The rotation (degrees, CCW) after which the points' axis-aligned box is smallest.
 
-    Rotating calipers: the minimum-area enclosing rectangle has a side on a hull edge.
+    Rotating calipers: the minimum-area enclosing rectangle has a side on a hull edge. Edges
+    of one direction modulo a quarter turn share their rectangle; the first such direction, in
+    increasing order, of the least area (to 1e-12 of it) is taken.
     """
-    hull = convex_hull(points)
+    hull = np.ascontiguousarray(convex_hull(points), dtype=np.float64)
     if len(hull) < 3:
         return 0.0
     edges = np.roll(hull, -1, axis=0) - hull
-    angles = np.arctan2(edges[:, 1], edges[:, 0])
+    keys = np.round(np.mod(np.arctan2(edges[:, 1], edges[:, 0]), math.pi / 2), 12)
+    directions, edge_direction = np.unique(keys, return_inverse=True)
+    areas = np.full(len(directions), math.inf)
+    np.minimum.at(areas, edge_direction, _edge_boxes(hull))
     best, best_angle = math.inf, 0.0
-    for a in np.unique(np.round(np.mod(angles, math.pi / 2), 12)):
-        r = rotate(hull, -math.degrees(a))
-        area = np.ptp(r[:, 0]) * np.ptp(r[:, 1])
+    for a, area in zip(directions, areas):
         if area < best * (1 - 1e-12):
             best, best_angle = area, -math.degrees(a)
     return best_angle

@@ -72,6 +72,22 @@ def test_diameter_is_the_longest_distance_between_two_vertices(seed, n, rounded)
     assert np.isclose(diameter(points), np.sqrt((d ** 2).sum(-1).max()), rtol=1e-12, atol=1e-12)
 
 
+@settings(max_examples=60, deadline=None)
+@given(st.integers(0, 10**6), st.integers(3, 60), st.booleans())
+def test_the_minimum_rectangle_angle_gives_the_least_box_of_any_hull_edge(seed, n, rounded):
+    from hybridnest.geometry import min_area_rect_angle
+
+    points = np.random.default_rng(seed).normal(size=(n, 2)) * 10
+    points = np.round(points) if rounded else points
+    hull = convex_hull(points)
+    if len(hull) < 3:
+        return
+    edges = np.roll(hull, -1, axis=0) - hull
+    box = lambda degrees: np.prod(np.ptp(rotate(hull, degrees), axis=0))   # noqa: E731
+    least = min(box(-np.degrees(np.arctan2(e[1], e[0]))) for e in edges)
+    assert box(min_area_rect_angle(points)) <= least * (1 + 1e-9)
+
+
 def test_layout_hull_is_the_hull_of_the_placed_outlines():
     from hybridnest.layout import layout_hull, placed_rings
 
