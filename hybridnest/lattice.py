@@ -243,11 +243,13 @@ def _pocket(inst: Instance, nfp_region: Region, scale: float, cell: Cell, member
     return float(centre[0]), float(centre[1])
 
 
-def filled_cells(inst: Instance, cache: NFPCache, cells: Sequence[Cell],
-                 rotations: Sequence[Sequence[float]]) -> list[Cell]:
+def filled_cells(inst: Instance, cache: NFPCache, cells: Sequence[Cell], rotations: Sequence[Sequence[float]],
+                 should_stop: Callable[[], bool] = lambda: False) -> list[Cell] | None:
     """The cells whose pockets take copies of smaller items (at `rotations[item]`), with up to
     FILLERS of them each, larger items first, each where `_pocket` puts it (clear of the
-    members and the earlier fillers in every neighbouring cell). Reads NFPs only."""
+    members and the earlier fillers in every neighbouring cell). Reads NFPs only. None once
+    `should_stop()`, asked before each pocket tried: a kit of a hundred outlines tries
+    thousands (150 outlines: 15 s before the first move of a 10 s solve)."""
     region = _regions(cache)
     out = []
     for cell in cells:
@@ -260,8 +262,13 @@ def filled_cells(inst: Instance, cache: NFPCache, cells: Sequence[Cell],
         spare = float(np.prod(cell.box[2:] - cell.box[:2])) - len(cell.rotations) * host.area
         fillers = []
         while len(fillers) < FILLERS:
-            found = next(((k, r, p) for k in smaller if inst.items[k].area < spare for r in map(float, rotations[k])
-                          if (p := _pocket(inst, region, cache.scale, cell, members, near, k, r)) is not None), None)
+            found = None
+            for k, r in ((k, float(r)) for k in smaller if inst.items[k].area < spare for r in rotations[k]):
+                if should_stop():
+                    return None
+                if (p := _pocket(inst, region, cache.scale, cell, members, near, k, r)) is not None:
+                    found = (k, r, p)
+                    break
             if found is None:
                 break
             members.append(found)

@@ -96,6 +96,16 @@ def test_small_boards_fill_the_pockets_of_a_lattice():
     assert layout_cost(inst, layout) < 0.98 * layout_cost(inst, lattice_layout(inst, cells))
 
 
+def test_filling_pockets_stops_when_told():
+    square = [[0, 0], [15, 0], [15, 15], [0, 15]]
+    inst = kit((U_BOARD, 12), (square, 8), spacing=2.0)
+    cache = NFPCache(inst)
+    cells = lattice_cells(inst, cache, 0, [0.0, 90.0])
+    asked = []
+    assert filled_cells(inst, cache, cells, [[0.0, 90.0]] * 2, lambda: asked.append(1) or len(asked) > 2) is None
+    assert len(asked) == 3   # asked before each pocket it tries, and nothing tried after
+
+
 def test_axis_share_tells_boards_from_discs_at_any_angle():
     assert axis_share(rotate(np.array(U_BOARD, float), 17.0)) > 0.999
     assert axis_share(np.array(DISC)) < 0.1

@@ -23,6 +23,7 @@ compression phase on its best layout. Stops at the deadline, after a fixed numbe
 
 from __future__ import annotations
 
+import math
 import time
 from dataclasses import dataclass, field
 from typing import Callable
@@ -46,6 +47,7 @@ from .strip import StripExplorer, compression_step, explore_strip
 
 COMPRESS_RANGE = 20.0   # compression slices are log-uniform in [compress_ratio / 20, compress_ratio]
 STEP_WEIGHT = 0.2       # a worker expects its next step to take the running mean of its steps' times
+LATTICE_SHARE = 0.25    # a lattice start gives up after this share of the budget (its cells so far are kept)
 
 
 @dataclass
@@ -156,19 +158,27 @@ def run_worker(inst: Instance, seed: int, worker: int, budget_s: float | None, m
         """Each item's copies on a lattice along its own axes (some cells with smaller items'
         copies in their pockets), the blocks in shelves at the width of least panel cost:
         worker 0's first from all of an item's cells, the others from a random subset of them
-        (other block shapes). None when the budget ends first (an item's cells cost NFPs: on
-        outlines of thousands of vertices a second each)."""
+        (other block shapes). None when the budget ends first, or after LATTICE_SHARE of it
+        (an item's cells cost NFPs: on outlines of thousands of vertices a second each; the
+        fillers of their pockets, on a kit of 150 outlines, 640 s); the items' cells done so
+        far are kept, and the next lattice start goes on from there."""
+        give_up = math.inf if budget_s is None else time.perf_counter() + LATTICE_SHARE * budget_s
+
+        def stop() -> bool:
+            return out_of_budget() or time.perf_counter() > give_up
+
         options = []
         for k, it in enumerate(inst.items):
             axes = rotations.aligned[k][:2]
             if k not in cells:
-                if out_of_budget():
+                if stop():
                     return None
                 own = (lattice_cells(inst, cache, k, axes) if it.quantity > 1 else []) + \
                     [box_cell(inst, k, r) for r in axes]
-                if out_of_budget():
+                filled = filled_cells(inst, cache, own, rotations.aligned, stop)
+                if filled is None:
                     return None
-                cells[k] = filled_cells(inst, cache, own, rotations.aligned) + own
+                cells[k] = filled + own
             some = rng.permutation(len(cells[k]))[:int(rng.integers(1, len(cells[k]) + 1))]
             options.append(cells[k] if res.episodes == 0 and worker == 0 else [cells[k][i] for i in some])
         layout = lattice_layout(inst, options)
