@@ -3,10 +3,11 @@
 Each run is the command a user types, timed from before its process starts to after it exits
 (imports, reading the kit, worker start, the final verification and the written files included),
 against its reference, the budget: the target is at most B + 0.5 s for B >= 5 s, B + 1 s below.
-The kits: two shipped examples, a kit of dense outlines (flattened curves, 2,500-3,000
-vertices each) and one of gears (100 and 150 deep teeth, whose no-fit polygons with themselves
-took 11 and 72 s before their collision shapes were simplified for it: NFP_CROSSINGS), both
-written here. Runs go one at a time.
+The kits: two shipped examples and three written here: dense outlines (flattened curves,
+2,500-3,000 vertices each); gears (100 and 150 deep teeth, whose no-fit polygons with themselves
+took 11 and 72 s before their collision shapes were simplified for it: NFP_CROSSINGS); and 150
+distinct random outlines in 225 copies (whose first lattice start took 640 s before it gave up
+after a quarter of the budget: search/driver.py LATTICE_SHARE). Runs go one at a time.
 
 `--copies N,...` times instead panel orders of N copies of one 50 x 30 board at 2 mm spacing
 (written here): thousands of copies, beyond the orders tier, where the budget must still hold.
@@ -25,6 +26,7 @@ import glob
 import json
 import math
 import os
+import random
 import subprocess
 import sys
 import tempfile
@@ -55,6 +57,21 @@ def gear_kit(path: Path) -> Path:
         items.append({"id": f"gear{teeth}", "quantity": copies,
                       "outline": [[ri * math.cos(a), ri * math.sin(a)] for ri, a in zip(r, t)]})
     path.write_text(json.dumps({"name": "gears", "units": "mm", "spacing": 0.5, "items": items}))
+    return path
+
+
+def many_kit(path: Path) -> Path:
+    """150 distinct random star-shaped outlines of 6-39 vertices and 5-20 mm, 1-2 copies each,
+    0.3 mm apart."""
+    rng = random.Random(3)
+    items = []
+    for k in range(150):
+        n, size = rng.randrange(6, 40), rng.uniform(5.0, 20.0)
+        t = [(i + rng.uniform(0.0, 0.4)) * 2 * math.pi / n for i in range(n)]
+        r = [rng.uniform(0.35, 1.0) * size for _ in range(n)]
+        items.append({"id": f"s{k}", "quantity": rng.randrange(1, 3),
+                      "outline": [[ri * math.cos(a), ri * math.sin(a)] for ri, a in zip(r, t)]})
+    path.write_text(json.dumps({"name": "many", "units": "mm", "spacing": 0.3, "items": items}))
     return path
 
 
@@ -90,7 +107,7 @@ def clear_kernel_cache() -> int:
 def budget_table(budgets: list[float], workers: int | None, folder: Path, copies: list[int]) -> None:
     kits = [board_order(folder / f"board{n}.json", n) for n in copies] or \
         [ROOT / "examples" / "pcb4.json", ROOT / "examples" / "pcb8.json", dense_kit(folder / "dense.json"),
-         gear_kit(folder / "gears.json")]
+         gear_kit(folder / "gears.json"), many_kit(folder / "many.json")]
     timed_solve(ROOT / "examples" / "pcb4.json", "1", workers, folder / "warm.json")   # a warm kernel cache for every row
     print("| kit | budget | wall (process start to exit) | over budget | target | occupancy |")
     print("|---|---:|---:|---:|---:|---:|")
