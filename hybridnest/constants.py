@@ -47,8 +47,8 @@ DENSE_DEVIATION = 2e-2
 # pairs of convolution segments (nfp.convolution_crossings, CROSSING_SAMPLES pairs drawn) is
 # simplified further, the area and distance bounds doubling each round, until it has fewer: a
 # star of 100 deep teeth (2e6 crossings) took 11 s and 150 teeth 72 s and 3 GB per NFP, and a
-# solve of a 5 s budget ran for minutes. Every benchmark outline is below 2.3e4 (the dense
-# tier's coastlines, 0.05 s per NFP), so none of them changes.
+# solve of a 5 s budget ran for minutes. Every benchmark outline is below 4.2e4 (the dense
+# tier's coastlines, at most 0.1 s per NFP), so none of them changes.
 NFP_CROSSINGS = 1e5
 CROSSING_SAMPLES = 20000
 

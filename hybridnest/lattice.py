@@ -248,8 +248,8 @@ def filled_cells(inst: Instance, cache: NFPCache, cells: Sequence[Cell], rotatio
     """The cells whose pockets take copies of smaller items (at `rotations[item]`), with up to
     FILLERS of them each, larger items first, each where `_pocket` puts it (clear of the
     members and the earlier fillers in every neighbouring cell). Reads NFPs only. None once
-    `should_stop()`, asked before each pocket tried: a kit of a hundred outlines tries
-    thousands (150 outlines: 15 s before the first move of a 10 s solve)."""
+    `should_stop()`, asked before each pocket tried: a kit of 150 outlines tries half a
+    million of them (640 s of one worker)."""
     region = _regions(cache)
     out = []
     for cell in cells:
