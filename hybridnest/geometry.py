@@ -60,21 +60,35 @@ def convex_hull(points: np.ndarray) -> np.ndarray:
     return np.roll(ring, -int(np.lexsort((ring[:, 1], ring[:, 0]))[0]), axis=0)
 
 
+@numba.njit(inline="always")
+def _beyond(p, q, dx, dy):
+    """How much farther point p reaches than q along (dx, dy) (from their difference: exact
+    where their coordinates are large and the reaches nearly tie)."""
+    return dx * (p[0] - q[0]) + dy * (p[1] - q[1])
+
+
+@numba.njit(inline="always")
+def _advanced(hull, j, dx, dy):
+    """Vertex j of a strictly convex polygon moved forward while the next one reaches farther
+    along (dx, dy): rotating calipers' step (each extreme advances monotonically around)."""
+    h = hull.shape[0]
+    for _ in range(h):
+        if _beyond(hull[(j + 1) % h], hull[j], dx, dy) <= 0:
+            break
+        j = (j + 1) % h
+    return j
+
+
 @numba.njit(cache=True)
 def _calipers(hull):
     """The largest squared distance between two vertices of a strictly convex CCW polygon, by
-    rotating calipers (Shamos): each edge's farthest vertex advances monotonically around."""
+    rotating calipers (Shamos): the vertex farthest across each edge."""
     h = hull.shape[0]
     best, j = 0.0, 1
     for i in range(h):
         a, b = hull[i], hull[(i + 1) % h]
-        ex, ey = b[0] - a[0], b[1] - a[1]
-        for _ in range(h):   # the vertex farthest from edge i's line
-            c, d = hull[j % h], hull[(j + 1) % h]
-            if ex * (d[1] - c[1]) - ey * (d[0] - c[0]) <= 0:
-                break
-            j += 1
-        c = hull[j % h]
+        j = _advanced(hull, j, a[1] - b[1], b[0] - a[0])   # along the edge's inward normal
+        c = hull[j]
         best = max(best, (c[0] - a[0]) ** 2 + (c[1] - a[1]) ** 2, (c[0] - b[0]) ** 2 + (c[1] - b[1]) ** 2)
     return best
 
@@ -91,42 +105,24 @@ def diameter(points: np.ndarray) -> float:
 @numba.njit(cache=True)
 def _edge_boxes(hull):
     """For each edge of a strictly convex CCW polygon, the area of the smallest rectangle with a
-    side along it, by rotating calipers (Toussaint): the vertices farthest ahead, behind and
-    across each edge advance monotonically around, so all of them cost linear time."""
+    side along it, by rotating calipers (Toussaint): the vertices farthest ahead along it, behind
+    it and across it, found by a scan for the first edge and advanced for each later one."""
     h = hull.shape[0]
     out = np.empty(h)
-    ahead, behind, across = 0, 0, 0
     for i in range(h):
         a, b = hull[i], hull[(i + 1) % h]
         length = math.hypot(b[0] - a[0], b[1] - a[1])
         ux, uy = (b[0] - a[0]) / length, (b[1] - a[1]) / length
-        if i == 0:   # the first edge's extremes by a scan, each later edge's by advancing them
+        if i == 0:
+            ahead, behind, across = 0, 0, 0
             for j in range(h):
-                p = hull[j]
-                if ux * p[0] + uy * p[1] > ux * hull[ahead, 0] + uy * hull[ahead, 1]:
-                    ahead = j
-                if ux * p[0] + uy * p[1] < ux * hull[behind, 0] + uy * hull[behind, 1]:
-                    behind = j
-                if ux * p[1] - uy * p[0] > ux * hull[across, 1] - uy * hull[across, 0]:
-                    across = j
-        for _ in range(h):
-            q = hull[(ahead + 1) % h]
-            if ux * q[0] + uy * q[1] <= ux * hull[ahead, 0] + uy * hull[ahead, 1]:
-                break
-            ahead = (ahead + 1) % h
-        for _ in range(h):
-            q = hull[(across + 1) % h]
-            if ux * q[1] - uy * q[0] <= ux * hull[across, 1] - uy * hull[across, 0]:
-                break
-            across = (across + 1) % h
-        for _ in range(h):
-            q = hull[(behind + 1) % h]
-            if ux * q[0] + uy * q[1] >= ux * hull[behind, 0] + uy * hull[behind, 1]:
-                break
-            behind = (behind + 1) % h
-        width = ux * (hull[ahead, 0] - hull[behind, 0]) + uy * (hull[ahead, 1] - hull[behind, 1])
-        height = ux * (hull[across, 1] - a[1]) - uy * (hull[across, 0] - a[0])
-        out[i] = width * height
+                ahead = j if _beyond(hull[j], hull[ahead], ux, uy) > 0 else ahead
+                behind = j if _beyond(hull[j], hull[behind], -ux, -uy) > 0 else behind
+                across = j if _beyond(hull[j], hull[across], -uy, ux) > 0 else across
+        ahead = _advanced(hull, ahead, ux, uy)
+        behind = _advanced(hull, behind, -ux, -uy)
+        across = _advanced(hull, across, -uy, ux)
+        out[i] = _beyond(hull[ahead], hull[behind], ux, uy) * _beyond(hull[across], a, -uy, ux)
     return out
 
 
