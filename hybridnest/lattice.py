@@ -35,6 +35,8 @@ from .panel import panel_cost
 from .nfp_cache import NFPCache
 
 SHELF_WIDTHS = 24     # shelf widths tried besides the blocks' own, geometric from one column to one row
+SHELF_TRIALS = 6000   # (item, shelf width) pairs tried at most: on a kit of many items an even share of
+                      # the blocks' own widths (150 items' 250 widths took 1 s; benchmark kits: <= 1,200)
 ROW_OFFSETS = 48      # offsets bx in [0, |a|) tried for the next row (even: the hex offset is one)
 PAIR_OFFSETS = 8      # poses of a pair's turned copy tried: its NFP's vertices of least pair box
 LATTICE_SLACK = 1e-7  # relative push off the NFP boundary a lattice step gets (float round-off)
@@ -355,8 +357,9 @@ def lattice_layout(inst: Instance, cells: Sequence[Sequence[Cell]]) -> Layout | 
     the cell and row length whose block fits it in the least shelf area (width x block height),
     less the lattice area of the smaller items' copies its cell's fillers take (their blocks
     shrink); the width is the one of least panel cost among every block's
-    own widths (a block filling its shelf wastes nothing at its side) and SHELF_WIDTHS from one
-    column to one row (blocks side by side), where the panel admits it. None where nothing fits."""
+    own widths (a block filling its shelf wastes nothing at its side; an even share of them on a
+    kit of many items, SHELF_TRIALS) and SHELF_WIDTHS from one column to one row (blocks side by
+    side), where the panel admits it. None where nothing fits."""
     gap = _gap(inst)
     room_w = inst.panel.room(inst.margin)[0]
     items = sorted((k for k, it in enumerate(inst.items) if it.quantity), key=lambda k: -inst.items[k].area)
@@ -377,8 +380,11 @@ def lattice_layout(inst: Instance, cells: Sequence[Sequence[Cell]]) -> Layout | 
     full = [shapes(k, inst.items[k].quantity)[1] for k in items]
     narrowest = max(float(size[:, 0].min()) for size in full)
     one_row = sum(float(size[:, 0].max()) + gap for size in full)
-    widths = np.unique(np.concatenate([size[:, 0] for size in full] +
-                                      [np.geomspace(narrowest, max(one_row, narrowest), SHELF_WIDTHS)]))
+    own = np.unique(np.concatenate([size[:, 0] for size in full]))
+    room = max(SHELF_TRIALS // len(items) - SHELF_WIDTHS, 1)
+    if len(own) > room:
+        own = own[np.linspace(0, len(own) - 1, room).round().astype(int)]
+    widths = np.unique(np.concatenate([own, np.geomspace(narrowest, max(one_row, narrowest), SHELF_WIDTHS)]))
     best, best_cost = None, math.inf
     for width in widths:
         width = min(float(width), room_w)

@@ -68,6 +68,19 @@ def test_lattice_layouts_are_valid_and_beat_box_shelves_on_discs():
     assert layout_cost(discs, lattice) < 0.97 * layout_cost(discs, shelf_layout(discs))
 
 
+
+def test_shelves_of_many_items_try_an_even_share_of_widths(monkeypatch):
+    """On a kit of many items the shelf widths tried are capped (SHELF_TRIALS); the layout
+    stays valid and nearly as good as with every width."""
+    rng = np.random.default_rng(5)
+    inst = kit(*(([[0, 0], [w, 0], [w, h], [0, h]], int(q)) for w, h, q in
+                 zip(rng.uniform(5, 40, 60), rng.uniform(5, 40, 60), rng.integers(1, 4, 60))), spacing=1.0)
+    every = layout_cost(inst, shelf_layout(inst))
+    monkeypatch.setattr("hybridnest.lattice.SHELF_TRIALS", 60 * 30)
+    capped = shelf_layout(inst)
+    assert not layout_problems(inst, capped)
+    assert layout_cost(inst, capped) <= 1.05 * every
+
 @settings(max_examples=15, deadline=None)
 @given(st.integers(5, 14), st.integers(0, 10_000), st.integers(2, 9), st.floats(0.0, 2.0))
 @example(6, 120, 6, 2.0)   # GEOS's union_all dropped part of a pair cell's four NFPs (lattice._union)
