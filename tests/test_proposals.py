@@ -158,6 +158,23 @@ def test_final_phase_starts_every_episode_from_the_best(monkeypatch, final_share
     assert res.occupancy >= inst.total_area / layout_cost(inst, warm) * (1 - 1e-12)
 
 
+@pytest.mark.parametrize("quantity, lattices", [(3, False), (4, True)])
+def test_lattice_starts_only_where_an_item_has_lattice_copies(monkeypatch, quantity, lattices):
+    """At 1-3 copies a lattice start's rows of pairs outlive the search (search/driver.py)."""
+    import hybridnest.search.driver as driver
+
+    ell = [[0, 0], [30, 0], [30, 8], [8, 8], [8, 20], [0, 20]]
+    inst = load_instance({"items": [{"outline": ell, "quantity": quantity},
+                                    {"outline": [[0, 0], [12, 0], [12, 7], [0, 7]], "quantity": 2}]})
+    laid = []
+    real = driver.lattice_layout
+    monkeypatch.setattr(driver, "lattice_layout", lambda *a: laid.append(1) or real(*a))
+    cfg = SearchConfig(lattice_starts=1.0, elite_rate=0.0, episode_patience=5, compress_share=0.0)
+    res = driver.run_worker(inst, seed=0, worker=0, budget_s=None, moves=100, cfg=cfg)
+    assert res.episodes >= 2 and bool(laid) == lattices
+    assert not layout_problems(inst, res.layout)
+
+
 @pytest.mark.parametrize("stop_at", [1, 3, 20])
 def test_a_worker_told_to_stop_stops_for_good(stop_at):
     """A stop is final, also where the next poll would say go on (a construction cut short by

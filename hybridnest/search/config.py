@@ -21,7 +21,9 @@ class SearchConfig:
     aspect_starts: float = 0.5      # share of constructive starts aimed at a box shape (construct.py) ...
     aspect_max: float = 2.0         # ... of aspect ratio drawn log-uniformly in [1, aspect_max]
     lattice_starts: float = 0.25    # share of fresh starts laid as lattices along the items' axes while they
-                                    # pay (all of them once greedy starts stop paying: search/driver.py)
+                                    # pay (all of them once greedy starts stop paying: search/driver.py) ...
+    lattice_copies: int = 4         # ... on kits where some item has at least this many copies (at 1-3 a
+                                    # start of pairs in rows outlives the search: long boxes)
     boundary_pick: float = 0.6      # share of moves that pick a copy on the bounding box's edge
     ruin_rate: float = 0.2          # share of moves that lift and reinsert 2..ruin_max copies
     ruin_max: int = 3
@@ -89,6 +91,8 @@ class SearchConfig:
             raise ValueError("compress_share and strip_share must be in [0, 1]")
         if not 0 <= cfg.aspect_starts <= 1 or cfg.aspect_max < 1 or not 0 <= cfg.lattice_starts <= 1:
             raise ValueError("aspect_starts and lattice_starts must be in [0, 1] and aspect_max >= 1")
+        if cfg.lattice_copies < 1:
+            raise ValueError(f"lattice_copies must be >= 1, got {cfg.lattice_copies!r}")
         if not 0 <= cfg.policy_mix <= 1 or cfg.policy_temperature <= 0 or cfg.policy_episodes < 1:
             raise ValueError("policy_mix must be in [0, 1], policy_temperature > 0, policy_episodes >= 1")
         if cfg.compress_axis not in ("uniform", "bandit"):

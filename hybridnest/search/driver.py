@@ -192,6 +192,10 @@ def run_worker(inst: Instance, seed: int, worker: int, budget_s: float | None, m
     # lattices win (many copies), greedy starts are worse and cost O(copies^2): 5 s at 400
     best_of_start = {"lattice": 0.0, "construct": 0.0}
     repeated = any(it.quantity > 1 for it in inst.items)
+    # lattices where an item's copies tile (Q, 5-10 copies: -0.89 pp without them at 30 s); at 2-3
+    # copies their rows of pairs outlive the search (M and mixed kits: +0.62 pp without), at 1
+    # they are even (P4, P8): benchmarks/README.md, "Lattice starts"
+    lattices = cfg.lattice_starts > 0 and max(it.quantity for it in inst.items) >= cfg.lattice_copies
 
     def pays(kind: str) -> bool:
         mine, other = best_of_start[kind], best_of_start["construct" if kind == "lattice" else "lattice"]
@@ -213,7 +217,7 @@ def run_worker(inst: Instance, seed: int, worker: int, budget_s: float | None, m
             else:   # the critic picks among a few
                 options = [elite.sample(rng) for _ in range(cfg.prior_elites)]
                 layout = options[proposer.best_start(options)]
-        elif cfg.lattice_starts and (first_lattice or rng.random() < cfg.lattice_starts or not pays("construct")) \
+        elif lattices and (first_lattice or rng.random() < cfg.lattice_starts or not pays("construct")) \
                 and pays("lattice") and (layout := lattice_start()) is not None:
             start = "lattice"
         else:

@@ -36,6 +36,7 @@ def suggest(trial: optuna.Trial, base: SearchConfig) -> SearchConfig:
         aspect_starts=trial.suggest_float("aspect_starts", 0.0, 1.0),
         aspect_max=trial.suggest_float("aspect_max", 1.0, 4.0),
         lattice_starts=trial.suggest_float("lattice_starts", 0.0, 0.6),
+        lattice_copies=trial.suggest_int("lattice_copies", 1, 8),
         boundary_pick=trial.suggest_float("boundary_pick", 0.0, 1.0),
         ruin_rate=trial.suggest_float("ruin_rate", 0.0, 0.5),
         side_ruin=trial.suggest_float("side_ruin", 0.0, 1.0),
