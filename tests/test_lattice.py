@@ -68,7 +68,6 @@ def test_lattice_layouts_are_valid_and_beat_box_shelves_on_discs():
     assert layout_cost(discs, lattice) < 0.97 * layout_cost(discs, shelf_layout(discs))
 
 
-
 def test_shelves_of_many_items_try_an_even_share_of_widths(monkeypatch):
     """On a kit of many items the shelf widths tried are capped (SHELF_TRIALS); the layout
     stays valid and nearly as good as with every width."""
@@ -80,6 +79,7 @@ def test_shelves_of_many_items_try_an_even_share_of_widths(monkeypatch):
     capped = shelf_layout(inst)
     assert not layout_problems(inst, capped)
     assert layout_cost(inst, capped) <= 1.05 * every
+
 
 @settings(max_examples=15, deadline=None)
 @given(st.integers(5, 14), st.integers(0, 10_000), st.integers(2, 9), st.floats(0.0, 2.0))

@@ -193,8 +193,8 @@ def run_worker(inst: Instance, seed: int, worker: int, budget_s: float | None, m
     best_of_start = {"lattice": 0.0, "construct": 0.0}
     repeated = any(it.quantity > 1 for it in inst.items)
     # lattices where an item's copies tile (Q, 5-10 copies: -0.89 pp without them at 30 s); at 2-3
-    # copies their rows of pairs outlive the search (M and mixed kits: +0.62 pp without), at 1
-    # they are even (P4, P8): benchmarks/README.md, "Lattice starts"
+    # copies their rows of pairs outlive the search (M: +0.64 pp without), at 1 they are even
+    # (P4, P8): benchmarks/README.md, "Lattice starts where copies repeat"
     lattices = cfg.lattice_starts > 0 and max(it.quantity for it in inst.items) >= cfg.lattice_copies
 
     def pays(kind: str) -> bool:
