@@ -381,9 +381,9 @@ def lattice_layout(inst: Instance, cells: Sequence[Sequence[Cell]]) -> Layout | 
     narrowest = max(float(size[:, 0].min()) for size in full)
     one_row = sum(float(size[:, 0].max()) + gap for size in full)
     own = np.unique(np.concatenate([size[:, 0] for size in full]))
-    room = max(SHELF_TRIALS // len(items) - SHELF_WIDTHS, 1)
-    if len(own) > room:
-        own = own[np.linspace(0, len(own) - 1, room).round().astype(int)]
+    own_tried = max(SHELF_TRIALS // len(items) - SHELF_WIDTHS, 1)   # per item, besides SHELF_WIDTHS
+    if len(own) > own_tried:
+        own = own[np.linspace(0, len(own) - 1, own_tried).round().astype(int)]
     widths = np.unique(np.concatenate([own, np.geomspace(narrowest, max(one_row, narrowest), SHELF_WIDTHS)]))
     best, best_cost = None, math.inf
     for width in widths:

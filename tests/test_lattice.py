@@ -74,6 +74,7 @@ def test_shelves_of_many_items_try_an_even_share_of_widths(monkeypatch):
     rng = np.random.default_rng(5)
     inst = kit(*(([[0, 0], [w, 0], [w, h], [0, h]], int(q)) for w, h, q in
                  zip(rng.uniform(5, 40, 60), rng.uniform(5, 40, 60), rng.integers(1, 4, 60))), spacing=1.0)
+    monkeypatch.setattr("hybridnest.lattice.SHELF_TRIALS", 10 ** 9)   # every width
     every = layout_cost(inst, shelf_layout(inst))
     monkeypatch.setattr("hybridnest.lattice.SHELF_TRIALS", 60 * 30)
     capped = shelf_layout(inst)
