@@ -83,12 +83,13 @@ def _candidates(rings: list[Ring], box: np.ndarray, others: np.ndarray) -> np.nd
 
 
 def evaluate(inst: Instance, points: np.ndarray, box: np.ndarray, others: np.ndarray | None,
-             aspect: float | None = None):
+             aspect: tuple[float, float] | None = None):
     """Panel cost (the bounding-box area without constraints; inf where the panel is exceeded)
     and gravity of placing a copy whose box (at translation 0) is `box` at each of `points`,
-    next to fixed copies whose joint box is `others` (None when alone). With `aspect` (>= 1, an
-    unconstrained panel only) the cost is instead the area of the least rectangle of that aspect
-    ratio, either way up, around the box: what a constructive start aimed at that shape grows."""
+    next to fixed copies whose joint box is `others` (None when alone). With `aspect` (least,
+    most; 1 <= least <= most; an unconstrained panel only) the cost is instead the area of the
+    least rectangle around the box whose aspect ratio, either way up, lies in that range: what a
+    constructive start grows, aimed at one shape (least = most) or kept from strips (1, most)."""
     x0, y0 = points[:, 0] + box[0], points[:, 1] + box[1]
     x1, y1 = points[:, 0] + box[2], points[:, 1] + box[3]
     if others is None:
@@ -100,8 +101,8 @@ def evaluate(inst: Instance, points: np.ndarray, box: np.ndarray, others: np.nda
         g = ((x0 + x1) / 2 - cx) ** 2 + ((y0 + y1) / 2 - cy) ** 2
     cost = panel_cost(inst.panel, inst.margin, w, h, inst.length_scale)
     if aspect is not None and not inst.panel.bounded:
-        cost = np.where(np.isfinite(cost), np.minimum(np.maximum(w, aspect * h) ** 2,
-                                                      np.maximum(h, aspect * w) ** 2) / aspect, cost)
+        (least, most), long, short = aspect, np.maximum(w, h), np.minimum(w, h)
+        cost = np.maximum(cost, np.maximum(long ** 2 / most, least * short ** 2))
     return cost, g
 
 
@@ -118,10 +119,10 @@ def others_box(boxes: np.ndarray, c: int, present: np.ndarray | None = None):
 
 def best_placement(inst: Instance, cache: NFPCache, layout: Layout, c: int, rot: float,
                    rng: np.random.Generator, present: np.ndarray | None = None,
-                   rings: list[Ring] | None = None, aspect: float | None = None,
+                   rings: list[Ring] | None = None, aspect: tuple[float, float] | None = None,
                    window: np.ndarray | None = None, boxes: np.ndarray | None = None) -> Placement | None:
     """The point of ∂F of least panel cost (ties: nearest the others' centre, then random); None
-    when no point of ∂F fits the panel. `aspect`: the cost of `evaluate` aimed at that shape
+    when no point of ∂F fits the panel. `aspect`: the cost of `evaluate` aimed at that range of shapes
     (the candidates are then a heuristic: its minimum on an edge can lie between them).
     `window`: the least-cost free translation within it (`forbidden_boundary`). `boxes`: the
     layout's copy boxes, when the caller has them."""

@@ -11,6 +11,7 @@ from hybridnest.nfp_cache import NFPCache
 from hybridnest.verify import layout_problems
 from hybridnest.search.config import SearchConfig
 from hybridnest.layout import bounding_box, layout_cost
+from hybridnest.constants import GREEDY_ASPECT
 from hybridnest.construct import construct
 from hybridnest.forbidden import best_placement
 from hybridnest.layout import Layout, copy_boxes
@@ -207,24 +208,28 @@ def test_an_elite_tournament_takes_the_best_of_its_uniform_draws(occupancies, dr
         assert int(picks[0]) == int(np.random.default_rng(seed).integers(len(ranked)))
 
 
-def test_aimed_starts_keep_the_box_shape():
-    # 20 copies: the plain least-area greedy grows a strip (a copy at the short end enlarges
-    # the box least); a start aimed at aspect a stays near a x 1, and valid
+def test_constructive_starts_keep_the_box_shape():
+    # 20 copies: the least-area greedy alone grows a strip (a copy at the short end enlarges the
+    # box least); by default it stays within GREEDY_ASPECT : 1, and a start aimed at aspect a
+    # stays near a x 1; all valid
     tri = [[0, 0], [10, 0], [7, 4], [2, 6]]
     inst = load_instance({"items": [{"outline": [[0, 0], [10, 0], [10, 7], [0, 7]], "quantity": 12},
                                     {"outline": tri, "quantity": 8}]})
     cache, rotations = NFPCache(inst), RotationProposal(inst, SearchConfig())
 
     def ratio(aspect, seed):
-        layout = construct(inst, cache, rotations.draw, np.random.default_rng(seed), aspect)
+        rng = np.random.default_rng(seed)
+        layout = construct(inst, cache, rotations.draw, rng) if aspect == "default" else \
+            construct(inst, cache, rotations.draw, rng, aspect)
         assert not layout_problems(inst, layout)
         x0, y0, x1, y1 = bounding_box(inst, layout)
         return max(x1 - x0, y1 - y0) / min(x1 - x0, y1 - y0)
 
     assert ratio(None, 1) > 4
     for seed in (1, 2):   # within 15 % of the aim
-        assert ratio(1.0, seed) < 1.15
-        assert 1.7 < ratio(2.0, seed) < 2.3
+        assert ratio("default", seed) < GREEDY_ASPECT * 1.15
+        assert ratio((1.0, 1.0), seed) < 1.15
+        assert 1.7 < ratio((2.0, 2.0), seed) < 2.3
 
 
 @pytest.mark.parametrize("name", ["pcb8", "holes", "quantities-spacing", "rot90"])

@@ -4,6 +4,8 @@ from __future__ import annotations
 
 from dataclasses import asdict, dataclass, fields
 
+from ..constants import GREEDY_ASPECT
+
 
 @dataclass
 class SearchConfig:
@@ -19,7 +21,8 @@ class SearchConfig:
     reshape_copies: int = 16        # at most this many copies (more keep their lattices' structure)
     final_share: float = 0.2        # the last part of the budget starts every episode from the best layout
     aspect_starts: float = 0.5      # share of constructive starts aimed at a box shape (construct.py) ...
-    aspect_max: float = 2.0         # ... of aspect ratio drawn log-uniformly in [1, aspect_max]
+    aspect_max: float = 2.0         # ... of aspect ratio drawn log-uniformly in [1, aspect_max]; the others
+    greedy_aspect: float = GREEDY_ASPECT   # pay for a box longer than this : 1 as for that box (0: area alone)
     lattice_starts: float = 0.25    # share of fresh starts laid as lattices along the items' axes while they
                                     # pay (all of them once greedy starts stop paying: search/driver.py) ...
     lattice_copies: int = 4         # ... on kits where some item has at least this many copies (at 1-3 a
@@ -91,6 +94,8 @@ class SearchConfig:
             raise ValueError("compress_share and strip_share must be in [0, 1]")
         if not 0 <= cfg.aspect_starts <= 1 or cfg.aspect_max < 1 or not 0 <= cfg.lattice_starts <= 1:
             raise ValueError("aspect_starts and lattice_starts must be in [0, 1] and aspect_max >= 1")
+        if cfg.greedy_aspect != 0 and cfg.greedy_aspect < 1:
+            raise ValueError(f"greedy_aspect must be 0 (the area alone) or >= 1, got {cfg.greedy_aspect!r}")
         if cfg.lattice_copies < 1:
             raise ValueError(f"lattice_copies must be >= 1, got {cfg.lattice_copies!r}")
         if not 0 <= cfg.policy_mix <= 1 or cfg.policy_temperature <= 0 or cfg.policy_episodes < 1:

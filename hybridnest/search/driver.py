@@ -222,8 +222,12 @@ def run_worker(inst: Instance, seed: int, worker: int, budget_s: float | None, m
             start = "lattice"
         else:
             start = "construct"
-            aspect = cfg.aspect_max ** rng.random() if cfg.aspect_starts and rng.random() < cfg.aspect_starts else None
-            layout = construct(inst, cache, rotations.draw, rng, aspect, out_of_budget)
+            if cfg.aspect_starts and rng.random() < cfg.aspect_starts:
+                aim = cfg.aspect_max ** rng.random()
+                shapes = (aim, aim)
+            else:
+                shapes = (1.0, cfg.greedy_aspect) if cfg.greedy_aspect else None
+            layout = construct(inst, cache, rotations.draw, rng, shapes, out_of_budget)
             if layout is None:   # the budget ended first
                 return None
         cost = layout_cost(inst, layout)
