@@ -63,11 +63,6 @@ ORIENTED_NFPS = 16384
 # packs of them for the separator's kernels (NFPCache.packed): one per moving item and rotation
 PACKED_NFPS = 512
 
-# The constructive greedy (construct.py) pays for a box longer than GREEDY_ASPECT : 1 as for the
-# GREEDY_ASPECT : 1 box around it: left to the area alone it grew a 150-outline kit into a 35 x
-# 3151 mm strip that the search only tightened (benchmarks/README.md, "Strips").
-GREEDY_ASPECT = 2.0
-
 # Boxes of turned outlines remembered per instance (layout.rotated_box) before the memo restarts.
 BOX_MEMO = 100_000
 

@@ -8,7 +8,6 @@ from typing import Callable, Iterable
 
 import numpy as np
 
-from .constants import GREEDY_ASPECT
 from .errors import InputError
 from .forbidden import best_placement
 from .instance import Instance
@@ -55,15 +54,15 @@ def insert_copies(inst: Instance, cache: NFPCache, draw_rotation: RotationDraw, 
 
 
 def construct(inst: Instance, cache: NFPCache, draw_rotation: RotationDraw,
-              rng: np.random.Generator, aspect: tuple[float, float] | None = (1.0, GREEDY_ASPECT),
+              rng: np.random.Generator, aspect: tuple[float, float] | None = None,
               should_stop: Callable[[], bool] | None = None) -> Layout | None:
-    """Random order and rotations; each copy goes to the least-cost point of ∂F. The least-area
-    greedy grows strips once a kit has many copies (a copy added at the short end enlarges the
-    box least), which no later move undoes: by default it pays for a box longer than
-    GREEDY_ASPECT : 1 as for that box around it. `aspect`: the range of box shapes it aims at
-    (`forbidden.evaluate`; (a, a) for one, None for the area alone). None when `should_stop()`
-    says so between two copies. Raises NoLayout when CONSTRUCT_ATTEMPTS orders all fail (only a
-    tight panel bound can do that)."""
+    """Random order and rotations; each copy goes to the least-cost point of ∂F. The plain
+    least-area greedy grows strips once a kit has many copies (a copy added at the short end
+    enlarges the box least), which no later move undoes; `aspect` (least, most) aims it at box
+    shapes of aspect ratios in that range instead (`forbidden.evaluate`): (a, a) at one shape,
+    (1, a) at any no longer than a : 1. None when `should_stop()` says so between two copies.
+    Raises NoLayout when CONSTRUCT_ATTEMPTS orders all fail (only a tight panel bound can do
+    that)."""
     n = len(inst.copies)
     layout = Layout(np.zeros(n), np.zeros((n, 2)))
     for _ in range(CONSTRUCT_ATTEMPTS):

@@ -11,7 +11,6 @@ from hybridnest.nfp_cache import NFPCache
 from hybridnest.verify import layout_problems
 from hybridnest.search.config import SearchConfig
 from hybridnest.layout import bounding_box, layout_cost
-from hybridnest.constants import GREEDY_ASPECT
 from hybridnest.construct import construct
 from hybridnest.forbidden import best_placement
 from hybridnest.layout import Layout, copy_boxes
@@ -176,6 +175,24 @@ def test_lattice_starts_only_where_an_item_has_lattice_copies(monkeypatch, quant
     assert not layout_problems(inst, res.layout)
 
 
+@pytest.mark.parametrize("copies, capped", [(16, False), (17, True)])
+def test_plain_greedy_starts_are_kept_from_strips_above_greedy_copies(monkeypatch, copies, capped):
+    """On kits of more than greedy_copies copies the plain greedy pays for a box longer than
+    greedy_aspect : 1 as for that box; at fewer a long box can be the best one (search/driver.py)."""
+    import hybridnest.search.driver as driver
+
+    inst = load_instance({"items": [{"outline": [[0, 0], [10, 0], [10, 7], [0, 7]], "quantity": copies}]})
+    aims = []
+    real = driver.construct
+    monkeypatch.setattr(driver, "construct", lambda inst, cache, draw, rng, aspect, stop:
+                        aims.append(aspect) or real(inst, cache, draw, rng, aspect, stop))
+    cfg = SearchConfig(aspect_starts=0.0, lattice_starts=0.0, elite_rate=0.0, episode_patience=5,
+                       compress_share=0.0)
+    res = driver.run_worker(inst, seed=0, worker=0, budget_s=None, moves=60, cfg=cfg)
+    assert aims and set(aims) == {(1.0, cfg.greedy_aspect) if capped else None}
+    assert not layout_problems(inst, res.layout)
+
+
 @pytest.mark.parametrize("stop_at", [1, 3, 20])
 def test_a_worker_told_to_stop_stops_for_good(stop_at):
     """A stop is final, also where the next poll would say go on (a construction cut short by
@@ -210,24 +227,21 @@ def test_an_elite_tournament_takes_the_best_of_its_uniform_draws(occupancies, dr
 
 def test_constructive_starts_keep_the_box_shape():
     # 20 copies: the least-area greedy alone grows a strip (a copy at the short end enlarges the
-    # box least); by default it stays within GREEDY_ASPECT : 1, and a start aimed at aspect a
-    # stays near a x 1; all valid
+    # box least); aimed at aspect a it stays near a x 1, at most a : 1 within that; all valid
     tri = [[0, 0], [10, 0], [7, 4], [2, 6]]
     inst = load_instance({"items": [{"outline": [[0, 0], [10, 0], [10, 7], [0, 7]], "quantity": 12},
                                     {"outline": tri, "quantity": 8}]})
     cache, rotations = NFPCache(inst), RotationProposal(inst, SearchConfig())
 
     def ratio(aspect, seed):
-        rng = np.random.default_rng(seed)
-        layout = construct(inst, cache, rotations.draw, rng) if aspect == "default" else \
-            construct(inst, cache, rotations.draw, rng, aspect)
+        layout = construct(inst, cache, rotations.draw, np.random.default_rng(seed), aspect)
         assert not layout_problems(inst, layout)
         x0, y0, x1, y1 = bounding_box(inst, layout)
         return max(x1 - x0, y1 - y0) / min(x1 - x0, y1 - y0)
 
     assert ratio(None, 1) > 4
     for seed in (1, 2):   # within 15 % of the aim
-        assert ratio("default", seed) < GREEDY_ASPECT * 1.15
+        assert ratio((1.0, 2.0), seed) < 2.3
         assert ratio((1.0, 1.0), seed) < 1.15
         assert 1.7 < ratio((2.0, 2.0), seed) < 2.3
 

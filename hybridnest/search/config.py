@@ -4,8 +4,6 @@ from __future__ import annotations
 
 from dataclasses import asdict, dataclass, fields
 
-from ..constants import GREEDY_ASPECT
-
 
 @dataclass
 class SearchConfig:
@@ -22,7 +20,8 @@ class SearchConfig:
     final_share: float = 0.2        # the last part of the budget starts every episode from the best layout
     aspect_starts: float = 0.5      # share of constructive starts aimed at a box shape (construct.py) ...
     aspect_max: float = 2.0         # ... of aspect ratio drawn log-uniformly in [1, aspect_max]; the others
-    greedy_aspect: float = GREEDY_ASPECT   # pay for a box longer than this : 1 as for that box (0: area alone)
+    greedy_aspect: float = 2.0      # pay for a box longer than this : 1 as for that box (0: the area alone) ...
+    greedy_copies: int = 16         # ... on kits of more copies (at fewer, a long box can be the best one)
     lattice_starts: float = 0.25    # share of fresh starts laid as lattices along the items' axes while they
                                     # pay (all of them once greedy starts stop paying: search/driver.py) ...
     lattice_copies: int = 4         # ... on kits where some item has at least this many copies (at 1-3 a

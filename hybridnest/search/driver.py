@@ -197,6 +197,10 @@ def run_worker(inst: Instance, seed: int, worker: int, budget_s: float | None, m
     # (P4, P8): benchmarks/README.md, "Lattice starts where copies repeat"
     lattices = cfg.lattice_starts > 0 and max(it.quantity for it in inst.items) >= cfg.lattice_copies
 
+    # the greedy's strips: the 150-outline kit of 225 copies grew into a 35 x 3151 mm column that
+    # the search only tightened (benchmarks/README.md, "Strips")
+    capped = len(inst.copies) > cfg.greedy_copies
+
     def pays(kind: str) -> bool:
         mine, other = best_of_start[kind], best_of_start["construct" if kind == "lattice" else "lattice"]
         return not mine or not other or mine >= other
@@ -226,7 +230,7 @@ def run_worker(inst: Instance, seed: int, worker: int, budget_s: float | None, m
                 aim = cfg.aspect_max ** rng.random()
                 shapes = (aim, aim)
             else:
-                shapes = (1.0, cfg.greedy_aspect) if cfg.greedy_aspect else None
+                shapes = (1.0, cfg.greedy_aspect) if cfg.greedy_aspect and capped else None
             layout = construct(inst, cache, rotations.draw, rng, shapes, out_of_budget)
             if layout is None:   # the budget ended first
                 return None

@@ -36,6 +36,7 @@ def suggest(trial: optuna.Trial, base: SearchConfig) -> SearchConfig:
         aspect_starts=trial.suggest_float("aspect_starts", 0.0, 1.0),
         aspect_max=trial.suggest_float("aspect_max", 1.0, 4.0),
         greedy_aspect=trial.suggest_float("greedy_aspect", 1.0, 8.0, log=True),
+        greedy_copies=trial.suggest_int("greedy_copies", 4, 64, log=True),
         lattice_starts=trial.suggest_float("lattice_starts", 0.0, 0.6),
         lattice_copies=trial.suggest_int("lattice_copies", 1, 8),
         boundary_pick=trial.suggest_float("boundary_pick", 0.0, 1.0),
