@@ -1,8 +1,10 @@
 """Search proposals: rotation priors and ruin-and-recreate keep layouts valid and never worse."""
 
+from fractions import Fraction
+
 import numpy as np
 import pytest
-from hypothesis import given, settings
+from hypothesis import example, given, settings
 from hypothesis import strategies as st
 
 from hybridnest import load_instance
@@ -46,6 +48,7 @@ def test_hull_edge_angles_lay_the_longest_hull_edges_flat(seed, count):
 
 @settings(max_examples=40, deadline=None)
 @given(st.integers(0, 10**6), st.integers(3, 60))
+@example(10, 18)   # three vertices collinear to a float cross product, not to GEOS
 def test_convex_hull_is_convex_counter_clockwise_and_holds_every_point(seed, n):
     from hybridnest.geometry import signed_area
 
@@ -53,9 +56,12 @@ def test_convex_hull_is_convex_counter_clockwise_and_holds_every_point(seed, n):
     hull = convex_hull(points)
     if len(hull) < 3:
         return
+    # strictly convex, counter-clockwise: no collinear vertex kept; in exact arithmetic on the
+    # doubles, as GEOS decides it (a float cross product rounds a near-collinear turn to 0)
+    exact = [tuple(map(Fraction, p)) for p in hull.tolist()]
+    for (ax, ay), (bx, by), (cx, cy) in zip(exact, exact[1:] + exact[:1], exact[2:] + exact[:2]):
+        assert (bx - ax) * (cy - by) - (by - ay) * (cx - bx) > 0
     edges = np.roll(hull, -1, axis=0) - hull
-    turns = edges[:, 0] * np.roll(edges, -1, axis=0)[:, 1] - edges[:, 1] * np.roll(edges, -1, axis=0)[:, 0]
-    assert (turns > 0).all()   # strictly convex, counter-clockwise: no collinear vertex kept
     assert tuple(hull[0]) == min(map(tuple, points))   # starts at the lowest-x (then lowest-y) point
     inside = [(edges[:, 0] * (p[1] - hull[:, 1]) - edges[:, 1] * (p[0] - hull[:, 0]) >= -1e-9).all() for p in points]
     assert all(inside) and signed_area(hull) > 0
