@@ -197,7 +197,7 @@ def run_worker(inst: Instance, seed: int, worker: int, budget_s: float | None, m
     # (P4, P8): benchmarks/README.md, "Lattice starts where copies repeat"
     lattices = cfg.lattice_starts > 0 and max(it.quantity for it in inst.items) >= cfg.lattice_copies
 
-    # the greedy's strips: the 150-outline kit of 225 copies grew into a 35 x 3151 mm column that
+    # the greedy's strips: wide_228 (150 outlines, 228 copies) grew into a 35 x 3151 mm column that
     # the search only tightened (benchmarks/README.md, "Strips")
     capped = len(inst.copies) > cfg.greedy_copies
 
