@@ -190,7 +190,7 @@ def test_plain_greedy_starts_are_kept_from_strips_above_greedy_copies(monkeypatc
     inst = load_instance({"items": [{"outline": [[0, 0], [10, 0], [10, 7], [0, 7]], "quantity": copies}]})
     aims = []
     real = driver.construct
-    monkeypatch.setattr(driver, "construct", lambda inst, cache, draw, rng, aspect, stop:
+    monkeypatch.setattr(driver, "construct", lambda inst, cache, draw, rng, aspect=None, stop=None:
                         aims.append(aspect) or real(inst, cache, draw, rng, aspect, stop))
     cfg = SearchConfig(aspect_starts=0.0, lattice_starts=0.0, elite_rate=0.0, episode_patience=5,
                        compress_share=0.0)
@@ -233,7 +233,7 @@ def test_an_elite_tournament_takes_the_best_of_its_uniform_draws(occupancies, dr
 
 def test_constructive_starts_keep_the_box_shape():
     # 20 copies: the least-area greedy alone grows a strip (a copy at the short end enlarges the
-    # box least); aimed at aspect a it stays near a x 1, at most a : 1 within that; all valid
+    # box least); aimed at aspect a it stays near a : 1, kept to aspects (1, a) no longer; all valid
     tri = [[0, 0], [10, 0], [7, 4], [2, 6]]
     inst = load_instance({"items": [{"outline": [[0, 0], [10, 0], [10, 7], [0, 7]], "quantity": 12},
                                     {"outline": tri, "quantity": 8}]})
