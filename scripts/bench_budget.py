@@ -60,7 +60,7 @@ def gear_kit(path: Path) -> Path:
     return path
 
 
-def many_kit(path: Path) -> Path:
+def many_kit(path: Path, name: str = "many") -> Path:
     """150 distinct random star-shaped outlines of 6-39 vertices and 5-20 mm, 1-2 copies each,
     0.3 mm apart."""
     rng = random.Random(3)
@@ -71,7 +71,7 @@ def many_kit(path: Path) -> Path:
         r = [rng.uniform(0.35, 1.0) * size for _ in range(n)]
         items.append({"id": f"s{k}", "quantity": rng.randrange(1, 3),
                       "outline": [[ri * math.cos(a), ri * math.sin(a)] for ri, a in zip(r, t)]})
-    path.write_text(json.dumps({"name": "many", "units": "mm", "spacing": 0.3, "items": items}))
+    path.write_text(json.dumps({"name": name, "units": "mm", "spacing": 0.3, "items": items}))
     return path
 
 

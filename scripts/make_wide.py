@@ -43,7 +43,7 @@ def main() -> None:
     write_kit(out, {"name": "wide_064", "units": "", "spacing": SPACING,
                     "items": [{**it, "quantity": 2} for it in p8_outlines(range(4))]})
     write_kit(out, {"name": "wide_120", "units": "", "spacing": SPACING, "items": p8_outlines(range(15))})
-    write_kit(out, {**json.loads(many_kit(out / "wide_228.json").read_text()), "name": "wide_228"})
+    many_kit(out / "wide_228.json", "wide_228")
 
 
 if __name__ == "__main__":

@@ -197,9 +197,10 @@ def run_worker(inst: Instance, seed: int, worker: int, budget_s: float | None, m
     # (P4, P8): benchmarks/README.md, "Lattice starts where copies repeat"
     lattices = cfg.lattice_starts > 0 and max(it.quantity for it in inst.items) >= cfg.lattice_copies
 
-    # the greedy's strips: wide_228 (150 outlines, 228 copies) grew into a 35 x 3151 mm column that
-    # the search only tightened (benchmarks/README.md, "Strips")
-    capped = len(inst.copies) > cfg.greedy_copies
+    # the plain greedy's shapes: the area alone grew wide_228 (150 outlines, 228 copies) into a
+    # 35 x 3151 mm column that the search only tightened (benchmarks/README.md, "Strips")
+    greedy_shapes = (1.0, cfg.greedy_aspect) if cfg.greedy_aspect and len(inst.copies) > cfg.greedy_copies \
+        else None
 
     def pays(kind: str) -> bool:
         mine, other = best_of_start[kind], best_of_start["construct" if kind == "lattice" else "lattice"]
@@ -230,7 +231,7 @@ def run_worker(inst: Instance, seed: int, worker: int, budget_s: float | None, m
                 aim = cfg.aspect_max ** rng.random()
                 shapes = (aim, aim)
             else:
-                shapes = (1.0, cfg.greedy_aspect) if cfg.greedy_aspect and capped else None
+                shapes = greedy_shapes
             layout = construct(inst, cache, rotations.draw, rng, shapes, out_of_budget)
             if layout is None:   # the budget ended first
                 return None
