@@ -48,7 +48,8 @@ class SearchConfig:
     cached_rotation: float = 0.2
     edge_count: int = 3
     nudge_bins: int = 6
-    nfp_time_share: float = 0.5     # new angles only while NFPs took less than this share of time
+    nfp_time_share: float = 0.25    # new angles only while NFPs took less than this share of time (where many
+                                    # distinct outlines come, most moves meet a new pair: benchmarks/README.md)
     share_every_s: float = 2.0      # workers exchange elites this often
     write_every_s: float = 2.0      # the anytime file is rewritten at most this often
     # the learned policy as a proposal distribution (hybridnest/search/policy_proposals.py)

@@ -50,7 +50,7 @@ def suggest(trial: optuna.Trial, base: SearchConfig) -> SearchConfig:
         keep_rotation=trial.suggest_float("keep_rotation", 0.1, 0.6),
         nudge_rotation=trial.suggest_float("nudge_rotation", 0.0, 0.4),
         aligned_rotation=trial.suggest_float("aligned_rotation", 0.0, 0.3),
-        nfp_time_share=trial.suggest_float("nfp_time_share", 0.2, 0.9),
+        nfp_time_share=trial.suggest_float("nfp_time_share", 0.05, 0.9),
     )
     if base.policy:
         cfg = replace(
