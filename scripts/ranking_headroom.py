@@ -9,15 +9,20 @@ the oracle's extra ones cost no budget), once as it is and once with every reloc
 of --draws draws by their exact least-cost placement (ties: the first drawn). Its gap is what a
 perfect, free ranker of relocation draws would add; where it is below issue 20's +0.3 pp, no
 learned ranking of them can reach the target at any cost. Beside it the seconds each run took:
-what the oracle's placements would cost were they paid for.
+what the oracle's placements would cost were they paid for. The runs are appended to --out as
+rows of a `hybridnest bench` CSV (columns `hybridnest` and `oracle:best-of-N`), so seeds add up
+and scripts/prior_ablation.py tables them: per kit on the seeds' mean, the gap ± its standard
+error and the kits better and worse.
 
-    python scripts/ranking_headroom.py benchmarks/p4 benchmarks/p8 [--moves 20000] [--draws 4] [--seed 0]
+    python scripts/ranking_headroom.py benchmarks/p4 --out benchmarks/results/ranking_headroom_p4.csv \
+        [--moves 20000] [--draws 4] [--seed 0]
+    python scripts/prior_ablation.py benchmarks/results/ranking_headroom_p4.csv
 """
 
 from __future__ import annotations
 
 import argparse
-import statistics
+import csv
 import sys
 import time
 from pathlib import Path
@@ -58,33 +63,40 @@ def solve(inst, seed: int, moves: int, cfg: SearchConfig, relocate) -> tuple[flo
     try:
         t0 = time.perf_counter()
         res = run_worker(inst, seed, 0, None, moves, cfg)
-        return 100 * res.occupancy, time.perf_counter() - t0
+        return res.occupancy, time.perf_counter() - t0
     finally:
         proposals.relocate = PLAIN_RELOCATE
+
+
+COLUMNS = ["tier", "kit", "seed", "solver", "moves", "workers", "occupancy", "wall_s", "valid", "solution"]
 
 
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("folders", nargs="+", help="folders of instance JSON files (one tier each)")
+    ap.add_argument("--out", type=Path, required=True, help="CSV the runs are appended to")
     ap.add_argument("--moves", type=int, default=20000)
     ap.add_argument("--draws", type=int, default=4)
     ap.add_argument("--seed", type=int, default=0)
     opts = ap.parse_args()
     cfg = SearchConfig()
-    print(f"| kit | as it is | best of {opts.draws} draws | gap (pp) | seconds: as it is, oracle |")
-    print("|---|---:|---:|---:|---:|")
-    for folder in opts.folders:
-        gaps = []
-        for path in sorted(Path(folder).glob("*.json")):
-            inst = load_instance(path)
-            plain, plain_s = solve(inst, opts.seed, opts.moves, cfg, PLAIN_RELOCATE)
-            oracle, oracle_s = solve(inst, opts.seed, opts.moves, cfg, oracle_relocate(opts.draws))
-            gaps.append(oracle - plain)
-            print(f"| {path.stem} | {plain:.2f} % | {oracle:.2f} % | {gaps[-1]:+.2f} | {plain_s:.1f}, {oracle_s:.1f} |",
-                  flush=True)
-        se = statistics.stdev(gaps) / len(gaps) ** 0.5 if len(gaps) > 1 else float("nan")
-        print(f"| **{Path(folder).name}** ({len(gaps)} kits) | | | **{statistics.mean(gaps):+.2f} ± {se:.2f}** "
-              f"| better on {sum(g > 0 for g in gaps)}, worse on {sum(g < 0 for g in gaps)} |", flush=True)
+    columns = {"hybridnest": PLAIN_RELOCATE, f"oracle:best-of-{opts.draws}": oracle_relocate(opts.draws)}
+    new = not opts.out.exists()
+    with opts.out.open("a", newline="") as f:
+        rows = csv.DictWriter(f, COLUMNS)
+        if new:
+            rows.writeheader()
+        for folder in opts.folders:
+            for path in sorted(Path(folder).glob("*.json")):
+                inst = load_instance(path)
+                for solver, relocate in columns.items():
+                    occupancy, seconds = solve(inst, opts.seed, opts.moves, cfg, relocate)
+                    rows.writerow({"tier": Path(folder).name, "kit": path.stem, "seed": opts.seed, "solver": solver,
+                                   "moves": opts.moves, "workers": 1, "occupancy": f"{occupancy:.6f}",
+                                   "wall_s": f"{seconds:.1f}", "valid": 1, "solution": ""})
+                    print(f"{path.stem} seed {opts.seed} {solver}: {100 * occupancy:.2f} % in {seconds:.1f} s",
+                          flush=True)
+                f.flush()
 
 
 if __name__ == "__main__":
