@@ -1,27 +1,39 @@
-"""Is there room for a learned ranking of the relocation's draws? (issue 20, "measure before building")
+"""Is there room for a learned ranking of the heuristic's draws? (issue 20, "measure before building")
 
 The priors raced so far rank the heuristic's own draws: a relocation draws `prior_moves` (copy,
 rotation) pairs, or `prior_copies` copies and `prior_rotations` rotations, and takes the one a
-checkpoint scores best (hybridnest/search/policy_proposals.py). No ranker can do better than an
-oracle that places every draw and takes the least cost, and none can cost less than nothing.
-So, per kit, the same search at the same number of moves (a fixed-move run: its placements and
-the oracle's extra ones cost no budget), once as it is and once with every relocation the best
-of --draws draws by their exact least-cost placement (ties: the first drawn). Its gap is what a
-perfect, free ranker of relocation draws would add; where it is below issue 20's +0.3 pp, no
-learned ranking of them can reach the target at any cost. Beside it the seconds each run took:
-what the oracle's placements would cost were they paid for. The runs are appended to --out as
-rows of a `hybridnest bench` CSV (columns `hybridnest` and `oracle:best-of-N`), so seeds add up
-and scripts/prior_ablation.py tables them: per kit on the seeds' mean, the gap ± its standard
-error and the kits better and worse.
+checkpoint scores best (hybridnest/search/policy_proposals.py); `prior_rotations` also ranks the
+rotations of compression and of the constructive starts. No ranker can do better than an oracle
+that tries every draw exactly and takes the best, and none can cost less than nothing. So, per
+kit, the same search at the same number of moves (a fixed-move run: the oracle's extra tries
+cost no budget), once as it is and once with one decision point taking the best of --draws
+draws where the heuristic takes one:
+
+- `relocate`: a relocation's (copy, rotation), each placed at its least-cost point of ∂F; the
+  least cost wins (ties: the first drawn), kept when not worse, as a relocation is.
+- `separate`: the other rotation a separator's copy move tries (separator._other_rotations, on
+  items of more than FEW_ROTATIONS angles): each drawn one's pose search runs and the least
+  weighted overlap wins, as the separator already chooses between its current and one other.
+- `construct` and `recreate`: the rotation of each copy a constructive start, or a
+  ruin-and-recreate move, puts back: each drawn one is placed, the least cost wins.
+
+Its gap is what a perfect, free ranker of that decision's draws would add; where it is below
+issue 20's +0.3 pp, no learned ranking of them can reach the target at any cost. Beside it the
+seconds each run took: what the oracle's tries would cost were they paid for. The runs are
+appended to --out as rows of a `hybridnest bench` CSV (columns `hybridnest` and
+`oracle:DECISION:best-of-N`), skipping those already there, so seeds and decisions add up and
+scripts/prior_ablation.py tables them: per kit on the seeds' mean, the gap ± its standard error
+and the kits better and worse.
 
     python scripts/ranking_headroom.py benchmarks/p4 --out benchmarks/results/ranking_headroom_p4.csv \
-        [--moves 20000] [--draws 4] [--seed 0]
+        [--decisions relocate,separate,construct,recreate] [--moves 20000] [--draws 4] [--seed 0]
     python scripts/prior_ablation.py benchmarks/results/ranking_headroom_p4.csv
 """
 
 from __future__ import annotations
 
 import argparse
+import contextlib
 import csv
 import sys
 import time
@@ -30,13 +42,13 @@ from pathlib import Path
 ROOT = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(ROOT))
 
+from hybridnest import construct as constructive  # noqa: E402
 from hybridnest import load_instance  # noqa: E402
+from hybridnest.forbidden import best_placement  # noqa: E402
 from hybridnest.layout import copy_boxes  # noqa: E402
-from hybridnest.search import proposals  # noqa: E402
+from hybridnest.search import proposals, separator  # noqa: E402
 from hybridnest.search.config import SearchConfig  # noqa: E402
 from hybridnest.search.driver import run_worker  # noqa: E402
-
-PLAIN_RELOCATE = proposals.relocate
 
 
 def oracle_relocate(draws: int):
@@ -57,15 +69,74 @@ def oracle_relocate(draws: int):
     return relocate
 
 
-def solve(inst, seed: int, moves: int, cfg: SearchConfig, relocate) -> tuple[float, float]:
-    """(occupancy, seconds) of one worker's fixed-move search with `relocate` as its relocation."""
-    proposals.relocate = relocate
+def oracle_other_rotations(draws: int, plain):
+    """`separator._other_rotations` offering, where it would draw one other rotation, `draws`
+    of them (the separator's copy move keeps the one of least weighted overlap)."""
+    def other_rotations(rotations, k, rot, rng):
+        if len(rotations.allowed[k]) <= separator.FEW_ROTATIONS or rng.random() >= separator.ROTATE_SHARE:
+            return plain(rotations, k, rot, rng)
+        return list(dict.fromkeys(a for a in (rotations.draw(k, rot, rng) for _ in range(draws)) if a != rot))
+    return other_rotations
+
+
+def oracle_insert_copies(draws: int):
+    """`construct.insert_copies` with each copy's rotation the best of `draws` draws, each placed
+    exactly (the least placement cost wins; a try is a round of draws none of which fits)."""
+    def insert_copies(inst, cache, draw_rotation, layout, order, present, rng, tries, has_rotation, aspect=None,
+                      should_stop=None, window=None):
+        cost = None
+        for c in map(int, order):
+            if should_stop is not None and should_stop():
+                return None
+            best = None
+            for _ in range(tries):
+                for _ in range(draws):
+                    rot = draw_rotation(inst.copies[c], float(layout.rotation[c]) if has_rotation else None, rng)
+                    p = best_placement(inst, cache, layout, c, rot, rng, present, aspect=aspect,
+                                       window=None if window is None else window(c, rot))
+                    if p is not None and (best is None or p.cost < best[1].cost):
+                        best = rot, p
+                if best is not None:
+                    break
+            else:
+                return None
+            rot, p = best
+            layout.rotation[c], layout.translation[c], cost = rot, p.translation, p.cost
+            present[c] = True
+        return cost
+    return insert_copies
+
+
+# decision -> (module, name of the function the oracle stands in for, the oracle given draws and the plain one)
+DECISIONS = {
+    "relocate": (proposals, "relocate", lambda n, plain: oracle_relocate(n)),
+    "separate": (separator, "_other_rotations", oracle_other_rotations),
+    "construct": (constructive, "insert_copies", lambda n, plain: oracle_insert_copies(n)),
+    "recreate": (proposals, "insert_copies", lambda n, plain: oracle_insert_copies(n)),
+}
+
+
+@contextlib.contextmanager
+def oracle(decision: str | None, draws: int):
+    """The search with `decision`'s draws ranked by the oracle (None: as it is), put back after."""
+    if decision is None:
+        yield
+        return
+    module, name, make = DECISIONS[decision]
+    plain = getattr(module, name)
+    setattr(module, name, make(draws, plain))
     try:
+        yield
+    finally:
+        setattr(module, name, plain)
+
+
+def solve(inst, seed: int, moves: int, cfg: SearchConfig, decision: str | None, draws: int) -> tuple[float, float]:
+    """(occupancy, seconds) of one worker's fixed-move search, `decision` ranked by the oracle."""
+    with oracle(decision, draws):
         t0 = time.perf_counter()
         res = run_worker(inst, seed, 0, None, moves, cfg)
         return res.occupancy, time.perf_counter() - t0
-    finally:
-        proposals.relocate = PLAIN_RELOCATE
 
 
 COLUMNS = ["tier", "kit", "seed", "solver", "moves", "workers", "occupancy", "wall_s", "valid", "solution"]
@@ -74,29 +145,37 @@ COLUMNS = ["tier", "kit", "seed", "solver", "moves", "workers", "occupancy", "wa
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("folders", nargs="+", help="folders of instance JSON files (one tier each)")
-    ap.add_argument("--out", type=Path, required=True, help="CSV the runs are appended to")
+    ap.add_argument("--out", type=Path, required=True, help="CSV the runs are appended to (those there are kept)")
+    ap.add_argument("--decisions", default="relocate", help=f"comma-separated, of {', '.join(DECISIONS)}")
     ap.add_argument("--moves", type=int, default=20000)
     ap.add_argument("--draws", type=int, default=4)
     ap.add_argument("--seed", type=int, default=0)
     opts = ap.parse_args()
+    decisions = opts.decisions.split(",")
+    if unknown := set(decisions) - set(DECISIONS):
+        ap.error(f"unknown decisions: {', '.join(sorted(unknown))} (known: {', '.join(DECISIONS)})")
     cfg = SearchConfig()
-    columns = {"hybridnest": PLAIN_RELOCATE, f"oracle:best-of-{opts.draws}": oracle_relocate(opts.draws)}
-    new = not opts.out.exists()
+    columns = {"hybridnest": None} | {f"oracle:{d}:best-of-{opts.draws}": d for d in decisions}
+    done = set()
+    if opts.out.exists():
+        done = {(r["kit"], r["seed"], r["solver"], r["moves"]) for r in csv.DictReader(opts.out.open())}
     with opts.out.open("a", newline="") as f:
         rows = csv.DictWriter(f, COLUMNS)
-        if new:
+        if not done:
             rows.writeheader()
         for folder in opts.folders:
             for path in sorted(Path(folder).glob("*.json")):
                 inst = load_instance(path)
-                for solver, relocate in columns.items():
-                    occupancy, seconds = solve(inst, opts.seed, opts.moves, cfg, relocate)
+                for solver, decision in columns.items():
+                    if (path.stem, str(opts.seed), solver, str(opts.moves)) in done:
+                        continue
+                    occupancy, seconds = solve(inst, opts.seed, opts.moves, cfg, decision, opts.draws)
                     rows.writerow({"tier": Path(folder).name, "kit": path.stem, "seed": opts.seed, "solver": solver,
                                    "moves": opts.moves, "workers": 1, "occupancy": f"{occupancy:.6f}",
                                    "wall_s": f"{seconds:.1f}", "valid": 1, "solution": ""})
+                    f.flush()
                     print(f"{path.stem} seed {opts.seed} {solver}: {100 * occupancy:.2f} % in {seconds:.1f} s",
                           flush=True)
-                f.flush()
 
 
 if __name__ == "__main__":
