@@ -13,6 +13,8 @@ import numpy as np
 import shapely
 from manifold3d import CrossSection, JoinType
 
+from .edge_grid import edges_near, new_grid
+
 Ring = np.ndarray
 
 
@@ -234,17 +236,24 @@ def _segments_cross(ax, ay, bx, by, cx, cy, dx, dy) -> bool:
 
 @numba.njit(cache=True)
 def _first_self_crossing(ring):
+    """The least (i, j), i < j, of two edges that properly cross, or (-1, -1): each edge read
+    against those near it (edge_grid), not all n."""
     n = ring.shape[0]
+    nxt = np.roll(np.arange(n), -1)
+    frame, head, pool, _ = new_grid(ring, nxt, np.ones(n, np.bool_))
     for i in range(n):
         ax, ay = ring[i, 0], ring[i, 1]
-        bx, by = ring[(i + 1) % n, 0], ring[(i + 1) % n, 1]
-        for j in range(i + 2, n):
-            if i == 0 and j == n - 1:
+        bx, by = ring[nxt[i], 0], ring[nxt[i], 1]
+        first = n
+        for j in edges_near(frame, head, pool, min(ax, bx), min(ay, by), max(ax, bx), max(ay, by)):
+            if j < i + 2 or j >= first or (i == 0 and j == n - 1):
                 continue
             cx, cy = ring[j, 0], ring[j, 1]
-            dx, dy = ring[(j + 1) % n, 0], ring[(j + 1) % n, 1]
+            dx, dy = ring[nxt[j], 0], ring[nxt[j], 1]
             if _segments_cross(ax, ay, bx, by, cx, cy, dx, dy):
-                return i, j
+                first = j
+        if first < n:
+            return i, first
     return -1, -1
 
 

@@ -35,7 +35,7 @@ def layout_svg(inst: Instance, layout: Layout, px: float = 800.0, physical: bool
            f'<text x="{x0}" y="{-(y1 + pad * 0.3)}" font-size="{pad * 0.6}" font-family="sans-serif">{escape(title)}</text>',
            f'<rect x="{x0}" y="{-y1}" width="{w}" height="{h}" fill="none" stroke="#444" stroke-width="{sw}" stroke-dasharray="{4 * sw}"/>']
     for c, k in enumerate(inst.copies):
-        d = " ".join("M " + " L ".join(f"{x:.9g} {-y:.9g}" for x, y in ring) + " Z"
+        d = " ".join("M " + " L ".join(f"{x:.9g} {-y:.9g}" for x, y in ring.tolist()) + " Z"
                      for ring in placed_rings(inst, layout, c))
         out.append(f'<path d="{d}" fill="{_colour(k)}" fill-rule="evenodd" stroke="#222" '
                    f'stroke-width="{sw}"><title>{escape(inst.items[k].id)}</title></path>')

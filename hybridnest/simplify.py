@@ -24,12 +24,14 @@ outline is coarse.
 
 from __future__ import annotations
 
+import heapq
 import math
 
 import numba
 import numpy as np
 
 from .arrangement import _orient
+from .edge_grid import add_edge, edges_near, new_grid
 from .geometry import Ring, signed_area
 from .verify import _point_segment_d2
 
@@ -70,10 +72,12 @@ def _skipped(u, skip):
 
 
 @numba.njit(cache=True)
-def _crosses(ax, ay, bx, by, pts, nxt, alive, skip):
-    """Whether segment a-b crosses or touches an edge u -> nxt[u] of a live vertex u not in skip."""
+def _crosses(ax, ay, bx, by, pts, nxt, alive, skip, grid):
+    """Whether segment a-b crosses or touches an edge u -> nxt[u] of a live vertex u not in skip
+    (those near it: `grid`, edge_grid)."""
     lox, hix, loy, hiy = min(ax, bx), max(ax, bx), min(ay, by), max(ay, by)
-    for u in range(len(pts)):
+    frame, head, pool, _ = grid
+    for u in edges_near(frame, head, pool, lox, loy, hix, hiy):
         if not alive[u] or _skipped(u, skip):
             continue
         w = nxt[u]
@@ -85,6 +89,14 @@ def _crosses(ax, ay, bx, by, pts, nxt, alive, skip):
         if d1 * d2 <= 0 and d3 * d4 <= 0:
             return True
     return False
+
+
+@numba.njit(cache=True)
+def _moved(u, pts, nxt, grid):
+    """`grid` with edge u -> nxt[u] entered where it now lies."""
+    frame, head, pool, used = grid
+    pool, used = add_edge(u, pts, nxt, frame, head, pool, used)
+    return frame, head, pool, used
 
 
 @numba.njit(cache=True)
@@ -100,14 +112,24 @@ def _simplify(pts, nxt, prv, ring_of, area, max_vertices, budget, max_distance, 
     for v in range(n):
         size[ring_of[v]] += 1
     steps = np.empty((n, 4))
+    # the cheapest step first (ties: the least vertex): a heap of (area, vertex), an entry
+    # pushed whenever a vertex's step is worked out; stale ones are dropped when on top
+    queue = [(math.inf, -1)]
+    queue.pop()
     for v in range(n):
         _step(v, pts, nxt, prv, steps)
+        if steps[v, 0] < math.inf:
+            queue.append((steps[v, 0], v))
+    heapq.heapify(queue)
+    grid = new_grid(pts, nxt, alive)
     total = n
     while total > max_vertices:
-        best, bv, bh = math.inf, -1, -1
-        for v in range(n):
-            if alive[v] and not blocked[v] and size[ring_of[v]] > min_ring and steps[v, 0] < best:
-                best, bv = steps[v, 0], v
+        while queue:
+            area_v, v = queue[0]
+            if alive[v] and not blocked[v] and size[ring_of[v]] > min_ring and steps[v, 0] == area_v:
+                break
+            heapq.heappop(queue)
+        best, bv, bh = (queue[0][0], queue[0][1], -1) if queue else (math.inf, -1, -1)
         for r in range(1, rings):
             if size[r] > 0 and not hole_blocked[r] and -area[r] < best:
                 best, bv, bh = -area[r], -1, r
@@ -136,10 +158,12 @@ def _simplify(pts, nxt, prv, ring_of, area, max_vertices, budget, max_distance, 
             h = 2 * best / max(math.hypot(pts[n1, 0] - pts[a, 0], pts[n1, 1] - pts[a, 1]), 1e-300)
             dev_a = max(dev[a], dev[v]) + h
             skip = np.array([prv[a], a, v, n1])
-            if dev_a > max_distance or _crosses(pts[a, 0], pts[a, 1], pts[n1, 0], pts[n1, 1], pts, nxt, alive, skip):
+            if dev_a > max_distance or _crosses(pts[a, 0], pts[a, 1], pts[n1, 0], pts[n1, 1], pts, nxt, alive, skip,
+                                                grid):
                 blocked[v] = True
                 continue
             nxt[a], prv[n1], dev[a], alive[v] = n1, a, dev_a, False
+            grid = _moved(a, pts, nxt, grid)
         else:                         # a -> q -> n2 replaces a -> v -> n1 -> n2
             n2 = nxt[n1]
             qx, qy = steps[v, 2], steps[v, 3]
@@ -147,12 +171,13 @@ def _simplify(pts, nxt, prv, ring_of, area, max_vertices, budget, max_distance, 
             dev_a, dev_q = max(dev[a], dq), max(dev[n1], dq)
             skip = np.array([prv[a], a, v, n1, n2])
             if (max(dev_a, dev_q) > max_distance
-                    or _crosses(pts[a, 0], pts[a, 1], qx, qy, pts, nxt, alive, skip)
-                    or _crosses(qx, qy, pts[n2, 0], pts[n2, 1], pts, nxt, alive, skip)):
+                    or _crosses(pts[a, 0], pts[a, 1], qx, qy, pts, nxt, alive, skip, grid)
+                    or _crosses(qx, qy, pts[n2, 0], pts[n2, 1], pts, nxt, alive, skip, grid)):
                 blocked[v] = True
                 continue
             pts[v, 0], pts[v, 1] = qx, qy
             nxt[v], prv[n2], dev[a], dev[v], alive[n1] = n2, v, dev_a, dev_q, False
+            grid = _moved(v, pts, nxt, _moved(a, pts, nxt, grid))   # a -> q and q -> n2
         r = ring_of[v]
         size[r] -= 1
         total -= 1
@@ -164,6 +189,8 @@ def _simplify(pts, nxt, prv, ring_of, area, max_vertices, budget, max_distance, 
         for _ in range(7):            # the steps whose vertices changed
             _step(u, pts, nxt, prv, steps)
             blocked[u] = False
+            if steps[u, 0] < math.inf:
+                heapq.heappush(queue, (steps[u, 0], u))
             u = nxt[u]
     return alive
 

@@ -3,8 +3,9 @@
 Each run is the command a user types, timed from before its process starts to after it exits
 (imports, reading the kit, worker start, the final verification and the written files included),
 against its reference, the budget: the target is at most B + 0.5 s for B >= 5 s, B + 1 s below.
-The kits: two shipped examples and three written here: dense outlines (flattened curves,
-2,500-3,000 vertices each); gears (100 and 150 deep teeth, whose no-fit polygons with themselves
+The kits: two shipped examples and four written here: dense outlines (flattened curves,
+2,500-3,000 vertices each, and 20,000 each, whose outline checks and simplification took 23 s
+before they read only the edges near each other: hybridnest/edge_grid.py); gears (100 and 150 deep teeth, whose no-fit polygons with themselves
 took 11 and 72 s before their collision shapes were simplified for it: NFP_CROSSINGS); and 150
 distinct random outlines in 225 copies (whose first lattice start took 640 s before it gave up
 after a quarter of the budget: search/driver.py LATTICE_SHARE). Runs go one at a time.
@@ -36,15 +37,15 @@ from pathlib import Path
 ROOT = Path(__file__).resolve().parent.parent
 
 
-def dense_kit(path: Path) -> Path:
-    """Three wavy round boards flattened to 2,500-3,000 vertices, two copies each, 1 mm apart."""
+def dense_kit(path: Path, vertices: tuple[int, int, int] = (3000, 2500, 3000)) -> Path:
+    """Three wavy round boards flattened to `vertices`, two copies each, 1 mm apart."""
     items = []
-    for k, (radius, n) in enumerate([(30.0, 3000), (22.0, 2500), (15.0, 3000)]):
+    for k, (radius, n) in enumerate(zip((30.0, 22.0, 15.0), vertices)):
         t = [2 * math.pi * i / n for i in range(n)]
         r = [radius * (1 + 0.15 * math.sin(5 * a)) for a in t]
         items.append({"id": f"wavy{k}", "quantity": 2,
                       "outline": [[ri * math.cos(a), ri * math.sin(a)] for ri, a in zip(r, t)]})
-    path.write_text(json.dumps({"name": "dense", "units": "mm", "spacing": 1.0, "items": items}))
+    path.write_text(json.dumps({"name": path.stem, "units": "mm", "spacing": 1.0, "items": items}))
     return path
 
 
@@ -107,6 +108,7 @@ def clear_kernel_cache() -> int:
 def budget_table(budgets: list[float], workers: int | None, folder: Path, copies: list[int]) -> None:
     kits = [board_order(folder / f"board{n}.json", n) for n in copies] or \
         [ROOT / "examples" / "pcb4.json", ROOT / "examples" / "pcb8.json", dense_kit(folder / "dense.json"),
+         dense_kit(folder / "dense20k.json", (20000, 20000, 20000)),
          gear_kit(folder / "gears.json"), many_kit(folder / "many.json")]
     timed_solve(ROOT / "examples" / "pcb4.json", "1", workers, folder / "warm.json")   # a warm kernel cache for every row
     print("| kit | budget | wall (process start to exit) | over budget | target | occupancy |")

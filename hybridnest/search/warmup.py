@@ -17,14 +17,14 @@ import numpy as np
 from numba.core.caching import FunctionCache
 from numba.core.registry import CPUDispatcher
 
-from hybridnest import arrangement, geometry, nfp, simplify, verify
+from hybridnest import arrangement, edge_grid, geometry, nfp, simplify, verify
 from hybridnest.instance import load_instance
 from hybridnest.nfp_cache import NFPCache
 
 from . import separator
 from .config import SearchConfig
 
-KERNEL_MODULES = (arrangement, geometry, nfp, simplify, verify, separator)
+KERNEL_MODULES = (arrangement, edge_grid, geometry, nfp, simplify, verify, separator)
 COMPILE_MESSAGE = "compiling geometry kernels, first run only (about 20 s)"
 
 # Small, and every feature a kernel specializes on: a frame with a hole that takes other copies
