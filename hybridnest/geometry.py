@@ -13,7 +13,9 @@ import numpy as np
 import shapely
 from manifold3d import CrossSection, JoinType
 
-from .edge_grid import edges_near, new_grid
+from .edge_grid import edges_near, long_edges, new_grid
+
+LONG_EDGE_SHARE = 8   # past 1 / LONG_EDGE_SHARE of a ring's edges in the grid's long list, test all pairs
 
 Ring = np.ndarray
 
@@ -235,12 +237,31 @@ def _segments_cross(ax, ay, bx, by, cx, cy, dx, dy) -> bool:
 
 
 @numba.njit(cache=True)
+def _first_crossing_of_pairs(ring):
+    n = ring.shape[0]
+    for i in range(n):
+        ax, ay = ring[i, 0], ring[i, 1]
+        bx, by = ring[(i + 1) % n, 0], ring[(i + 1) % n, 1]
+        for j in range(i + 2, n):
+            if i == 0 and j == n - 1:
+                continue
+            cx, cy = ring[j, 0], ring[j, 1]
+            dx, dy = ring[(j + 1) % n, 0], ring[(j + 1) % n, 1]
+            if _segments_cross(ax, ay, bx, by, cx, cy, dx, dy):
+                return i, j
+    return -1, -1
+
+
+@numba.njit(cache=True)
 def _first_self_crossing(ring):
     """The least (i, j), i < j, of two edges that properly cross, or (-1, -1): each edge read
-    against those near it (edge_grid), not all n."""
+    against those near it (edge_grid), not all n; against all where many edges span the shape
+    (a star of long spikes), as the grid would read them all anyway."""
     n = ring.shape[0]
     nxt = np.roll(np.arange(n), -1)
     frame, head, pool, _ = new_grid(ring, nxt, np.ones(n, np.bool_))
+    if long_edges(frame, head, pool) > n // LONG_EDGE_SHARE:
+        return _first_crossing_of_pairs(ring)
     for i in range(n):
         ax, ay = ring[i, 0], ring[i, 1]
         bx, by = ring[nxt[i], 0], ring[nxt[i], 1]

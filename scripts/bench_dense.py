@@ -8,8 +8,8 @@ cannot succeed, the heap takes the same cheapest step).
 
 A ring here is a wiggly closed curve (a coastline or finely flattened CAD arcs stand-in): a
 smooth one and one with radial noise (a notch at every few vertices, the simplifier's many
-steps), grown as `collision_rings` grows outlines, then simplified to DENSE_OUTLINE vertices
-within DENSE_INFLATION and DENSE_DEVIATION, as a solve does.
+steps); and the grid's worst case, a star whose every edge spans the shape. Each is simplified
+to DENSE_OUTLINE vertices within DENSE_INFLATION and DENSE_DEVIATION, as a solve does.
 """
 
 from __future__ import annotations
@@ -50,6 +50,14 @@ def wiggly(n: int, noise: float, seed: int) -> np.ndarray:
     return np.c_[r * np.cos(t), r * np.sin(t)]
 
 
+def spiky(n: int) -> np.ndarray:
+    """The grid's worst case: a star of n / 2 spikes of radius 50 about a core of radius 1,
+    every edge across the shape and all of them meeting at its centre."""
+    t = np.linspace(0, 2 * np.pi, n, endpoint=False)
+    r = np.where(np.arange(n) % 2 == 0, 50.0, 1.0)
+    return np.c_[r * np.cos(t), r * np.sin(t)]
+
+
 def timed(f, *args):
     f(*args)   # compiled, and warm
     t0 = time.perf_counter()
@@ -68,8 +76,7 @@ def main() -> None:
           f"| inflated to {DENSE_OUTLINE}: {opts.reference} | now | ratio | same |")
     print("|---|---:|---:|---:|---:|---|---:|---:|---:|---|")
     for n in map(int, opts.sizes.split(",")):
-        for name, noise in (("smooth", 0.0), ("noisy", 2e-3)):
-            ring = wiggly(n, noise, n)
+        for name, ring in (("smooth", wiggly(n, 0.0, n)), ("noisy", wiggly(n, 2e-3, n)), ("spiky", spiky(n))):
             crossing_old, s_old = timed(old_geometry.self_crossing, ring)
             crossing_new, s_new = timed(geometry.self_crossing, ring)
             args = ([ring], DENSE_OUTLINE, DENSE_INFLATION, DENSE_DEVIATION * diameter(ring))
