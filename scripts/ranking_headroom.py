@@ -11,8 +11,9 @@ draws where the heuristic takes one:
 
 - `relocate`: a relocation's (copy, rotation), each placed at its least-cost point of ∂F; the
   least cost wins (ties: the first drawn), kept when not worse, as a relocation is.
-- `separate`: the other rotation a separator's copy move tries (separator._other_rotations, on
-  items of more than FEW_ROTATIONS angles): each drawn one's pose search runs and the least
+- `separate`: the other rotation a separator's copy move tries, on items of more than
+  FEW_ROTATIONS angles, ROTATE_SHARE of its moves (separator._other_rotations): the search's own
+  `separator_rotations` set to N, so each of N drawn rotations' pose search runs and the least
   weighted overlap wins, as the separator already chooses between its current and one other.
 - `construct` and `recreate`: the rotation of each copy a constructive start, or a
   ruin-and-recreate move, puts back: each drawn one is placed, the least cost wins.
@@ -37,6 +38,7 @@ import contextlib
 import csv
 import sys
 import time
+from dataclasses import replace
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parent.parent
@@ -46,7 +48,7 @@ from hybridnest import construct as constructive  # noqa: E402
 from hybridnest import load_instance  # noqa: E402
 from hybridnest.forbidden import best_placement  # noqa: E402
 from hybridnest.layout import copy_boxes  # noqa: E402
-from hybridnest.search import proposals, separator  # noqa: E402
+from hybridnest.search import proposals  # noqa: E402
 from hybridnest.search.config import SearchConfig  # noqa: E402
 from hybridnest.search.driver import run_worker  # noqa: E402
 
@@ -67,16 +69,6 @@ def oracle_relocate(draws: int):
         c, rot, p = best
         return layout.moved(c, rot, p.translation), p.cost
     return relocate
-
-
-def oracle_other_rotations(draws: int, plain):
-    """`separator._other_rotations` offering, where it would draw one other rotation, `draws`
-    of them (the separator's copy move keeps the one of least weighted overlap)."""
-    def other_rotations(rotations, k, rot, rng):
-        if len(rotations.allowed[k]) <= separator.FEW_ROTATIONS or rng.random() >= separator.ROTATE_SHARE:
-            return plain(rotations, k, rot, rng)
-        return list(dict.fromkeys(a for a in (rotations.draw(k, rot, rng) for _ in range(draws)) if a != rot))
-    return other_rotations
 
 
 def oracle_insert_copies(draws: int):
@@ -107,35 +99,37 @@ def oracle_insert_copies(draws: int):
     return insert_copies
 
 
-# decision -> (module, name of the function the oracle stands in for, the oracle given draws and the plain one)
-DECISIONS = {
-    "relocate": (proposals, "relocate", lambda n, plain: oracle_relocate(n)),
-    "separate": (separator, "_other_rotations", oracle_other_rotations),
-    "construct": (constructive, "insert_copies", lambda n, plain: oracle_insert_copies(n)),
-    "recreate": (proposals, "insert_copies", lambda n, plain: oracle_insert_copies(n)),
+# decision -> (module, name of the function the oracle stands in for, the oracle given draws);
+# `separate` needs none: the search's `separator_rotations` is its best of N
+PATCHES = {
+    "relocate": (proposals, "relocate", oracle_relocate),
+    "construct": (constructive, "insert_copies", oracle_insert_copies),
+    "recreate": (proposals, "insert_copies", oracle_insert_copies),
 }
+DECISIONS = ["relocate", "separate", "construct", "recreate"]
 
 
 @contextlib.contextmanager
-def oracle(decision: str | None, draws: int):
-    """The search with `decision`'s draws ranked by the oracle (None: as it is), put back after."""
-    if decision is None:
-        yield
+def oracle(decision: str | None, draws: int, cfg: SearchConfig):
+    """The search's config with `decision`'s draws ranked by the oracle (None: as it is); a
+    stood-in function is put back after."""
+    if decision not in PATCHES:
+        yield cfg if decision is None else replace(cfg, separator_rotations=draws)
         return
-    module, name, make = DECISIONS[decision]
+    module, name, make = PATCHES[decision]
     plain = getattr(module, name)
-    setattr(module, name, make(draws, plain))
+    setattr(module, name, make(draws))
     try:
-        yield
+        yield cfg
     finally:
         setattr(module, name, plain)
 
 
 def solve(inst, seed: int, moves: int, cfg: SearchConfig, decision: str | None, draws: int) -> tuple[float, float]:
     """(occupancy, seconds) of one worker's fixed-move search, `decision` ranked by the oracle."""
-    with oracle(decision, draws):
+    with oracle(decision, draws, cfg) as ranked:
         t0 = time.perf_counter()
-        res = run_worker(inst, seed, 0, None, moves, cfg)
+        res = run_worker(inst, seed, 0, None, moves, ranked)
         return res.occupancy, time.perf_counter() - t0
 
 

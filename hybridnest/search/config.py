@@ -37,6 +37,8 @@ class SearchConfig:
     compress_axis: str = "uniform"  # the axis a compression shrinks: "uniform" draws; "bandit" draws each from
                                     # the episode's record of which axis separated (Thompson sampling)
     compress_swap: float = 0.0      # compressions that first swap two large copies (lost on P8 at 0.3)
+    separator_rotations: int = 1    # a separator's copy move that tries another rotation (ROTATE_SHARE of them, on
+                                    # items of many angles: separator.py) tries this many drawn, the least overlap kept
     strip_rounds: int = 30          # strip mode's separator: rounds without progress per strike (search/strip.py)
     strip_share: float = 0.85       # strip mode's compress_share: the separator is its optimizer, as in sparrow
     quarter_turns: float = 0.75     # freely turning items with this share of their outline along their own
@@ -103,9 +105,9 @@ class SearchConfig:
         if cfg.compress_axis not in ("uniform", "bandit"):
             raise ValueError(f"compress_axis must be 'uniform' or 'bandit', got {cfg.compress_axis!r}")
         if min(cfg.prior_rotations, cfg.prior_copies, cfg.prior_moves, cfg.prior_elites, cfg.prior_slices,
-               cfg.prior_every, cfg.elite_tournament) < 1:
-            raise ValueError("prior_rotations, prior_copies, prior_moves, prior_elites, prior_slices, prior_every "
-                             "and elite_tournament must be >= 1")
+               cfg.prior_every, cfg.elite_tournament, cfg.separator_rotations) < 1:
+            raise ValueError("prior_rotations, prior_copies, prior_moves, prior_elites, prior_slices, prior_every, "
+                             "elite_tournament and separator_rotations must be >= 1")
         if not 0 <= cfg.prior_angles <= 1 or not 0 <= cfg.edge_rotation <= 1 or cfg.edge_count < 1:
             raise ValueError("prior_angles and edge_rotation must be in [0, 1], edge_count >= 1")
         if not 0 <= cfg.reshape_share <= 1 or cfg.reshape_max < 1 or cfg.reshape_slack < 0:

@@ -508,13 +508,15 @@ def least_overlap(inst: Instance, cache: NFPCache, rotations: RotationProposal, 
 
 def _other_rotations(rotations: RotationProposal, k: int, rot: float, rng: np.random.Generator) -> list[float]:
     """The rotations a move of a copy of item k tries besides its current one: every allowed one
-    where there are at most FEW_ROTATIONS (sparrow samples every orientation), else one drawn
-    ROTATE_SHARE of the time (a new angle costs its NFPs)."""
+    where there are at most FEW_ROTATIONS (sparrow samples every orientation), else, ROTATE_SHARE
+    of the time (a new angle costs its NFPs), `separator_rotations` drawn ones."""
     allowed = rotations.allowed[k]
     if len(allowed) <= FEW_ROTATIONS:
         return [float(a) for a in allowed if float(a) != rot]
-    other = rotations.draw(k, rot, rng) if rng.random() < ROTATE_SHARE else rot
-    return [other] if other != rot else []
+    if rng.random() >= ROTATE_SHARE:
+        return []
+    drawn = (rotations.draw(k, rot, rng) for _ in range(rotations.cfg.separator_rotations))
+    return list(dict.fromkeys(a for a in drawn if a != rot))
 
 
 def shrinkable_axes(inst: Instance, box: np.ndarray) -> list[int]:
