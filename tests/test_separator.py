@@ -17,8 +17,8 @@ from hybridnest.verify import layout_problems
 from hybridnest.search.config import SearchConfig
 from hybridnest.search.proposals import RotationProposal
 from hybridnest.search.pair_table import PairTable
-from hybridnest.search.separator import (Overlaps, compress, draw_slice, least_overlap, reshape, separate,
-                                         shrinkable_axes, swap_large)
+from hybridnest.search.separator import (ROTATE_SHARE, Overlaps, _other_rotations, compress, draw_slice,
+                                         least_overlap, reshape, separate, shrinkable_axes, swap_large)
 
 from conftest import EXAMPLES, star
 
@@ -65,6 +65,17 @@ def test_separate_resolves_overlapping_copies_inside_the_box():
     assert layout_problems(inst, out) == []
     b = bounding_box(inst, out)
     assert (b[:2] >= box[:2] - 1e-9).all() and (b[2:] <= box[2:] + 1e-9).all()
+
+
+def test_a_copy_move_tries_separator_rotations_other_rotations_a_share_of_the_time():
+    inst = load_instance(EXAMPLES / "land4.json")
+    rotations = RotationProposal(inst, SearchConfig(separator_rotations=3, keep_rotation=0.0))
+    assert len(rotations.allowed[0]) > 4
+    rng = np.random.default_rng(0)
+    tries = [_other_rotations(rotations, 0, 0.0, rng) for _ in range(2000)]
+    assert abs(np.mean([len(t) > 0 for t in tries]) - ROTATE_SHARE) < 0.03
+    assert all(len(t) == len(set(t)) <= 3 and 0.0 not in t for t in tries)
+    assert np.mean([len(t) for t in tries if t]) > 2.5
 
 
 def test_a_copy_spanning_the_shrunk_box_is_turned_to_fit():
