@@ -45,6 +45,7 @@ def suggest(trial: optuna.Trial, base: SearchConfig) -> SearchConfig:
         compress_share=trial.suggest_float("compress_share", 0.0, 0.9),
         compress_ratio=trial.suggest_float("compress_ratio", 5e-4, 0.05, log=True),
         compress_swap=trial.suggest_float("compress_swap", 0.0, 0.5),
+        separator_rotations=trial.suggest_int("separator_rotations", 1, 8, log=True),
         reshape_share=trial.suggest_float("reshape_share", 0.0, 1.0),
         reshape_max=trial.suggest_float("reshape_max", 1.2, 4.0, log=True),
         keep_rotation=trial.suggest_float("keep_rotation", 0.1, 0.6),
