@@ -84,9 +84,9 @@ def main() -> None:
             rings_new, i_new = timed(simplify.inflated, *args)
             same = len(rings_old) == len(rings_new) and all(
                 a.shape == b.shape and np.array_equal(a, b) for a, b in zip(rings_old, rings_new))
-            print(f"| {name} | {n} | {s_old:.3f} s | {s_new:.4f} s | {s_old / s_new:.0f}x "
+            print(f"| {name} | {n} | {s_old:.3f} s | {s_new:.4f} s | {s_old / s_new:.1f}x "
                   f"| {'yes' if crossing_old == crossing_new else 'NO'} | {i_old:.3f} s | {i_new:.4f} s "
-                  f"| {i_old / i_new:.0f}x | {'yes' if same else 'NO'} |", flush=True)
+                  f"| {i_old / i_new:.1f}x | {'yes' if same else 'NO'} |", flush=True)
 
 
 if __name__ == "__main__":
