@@ -4,7 +4,7 @@ Each run is the command a user types, timed from before its process starts to af
 (imports, reading the kit, worker start, the final verification and the written files included),
 against its reference, the budget: the target is at most B + 0.5 s for B >= 5 s, B + 1 s below.
 The kits: two shipped examples and four written here: dense outlines (flattened curves,
-2,500-3,000 vertices each; and 20,000 each, on which a 10 s solve took 16.3 s, with no move made,
+2,500-3,000 vertices each; and 20,000 each, on which a 10 s solve took 15-16 s, with no move made,
 before the outline checks and the simplifier read only the edges near each other:
 hybridnest/edge_grid.py); gears (100 and 150 deep teeth, whose no-fit polygons with themselves
 took 11 and 72 s before their collision shapes were simplified for it: NFP_CROSSINGS); and 150
