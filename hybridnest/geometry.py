@@ -54,12 +54,9 @@ def packed_rings(rings: list[Ring]) -> tuple[np.ndarray, np.ndarray]:
 def convex_hull(points: np.ndarray) -> np.ndarray:
     """Counter-clockwise hull from the lowest-x (then lowest-y) vertex, collinear points dropped
     (GEOS's: a whole layout's hull takes every copy's vertices, 400,000 at 100,000 copies)."""
-    pts = np.unique(points, axis=0)
-    if len(pts) < 3:
-        return pts
-    hull = shapely.convex_hull(shapely.multipoints(pts))
-    if hull.geom_type != "Polygon":   # collinear: its two ends
-        return np.array(hull.coords)
+    hull = shapely.convex_hull(shapely.multipoints(points))   # repeated points change nothing
+    if hull.geom_type != "Polygon":   # one point, or collinear: its two ends, in order
+        return np.unique(np.array(hull.coords), axis=0)
     ring = oriented(np.array(hull.exterior.coords)[:-1], ccw=True)
     return np.roll(ring, -int(np.lexsort((ring[:, 1], ring[:, 0]))[0]), axis=0)
 

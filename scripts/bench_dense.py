@@ -1,8 +1,9 @@
-"""Dense outlines: the outline check and the conservative simplifier at thousands of vertices,
-side by side with the same functions at a reference commit (default 276e3b6: each edge tested
-against every other, one linear scan per simplifier step). Prints, per ring, the seconds of
-each and whether they give the same result (they must: the edge grid only skips tests that
-cannot succeed, the heap takes the same cheapest step).
+"""Dense outlines: the outline check, the convex hull and the conservative simplifier at
+thousands of vertices, side by side with the same functions at a reference commit (default
+276e3b6: each edge tested against every other, one linear scan per simplifier step, the hull's
+points deduplicated first). Prints, per ring and function, the seconds of each and whether they
+give the same result (they must: the edge grid only skips tests that cannot succeed, the heap
+takes the same cheapest step, GEOS's hull ignores repeated points).
 
     python scripts/bench_dense.py [--reference 276e3b6] [--sizes 1000,5000,20000]
 
@@ -65,6 +66,15 @@ def timed(f, *args):
     return out, time.perf_counter() - t0
 
 
+def same(a, b) -> bool:
+    """Equal results: arrays exactly, lists of them element by element, anything else by ==."""
+    if isinstance(a, list):
+        return isinstance(b, list) and len(a) == len(b) and all(map(same, a, b))
+    if isinstance(a, np.ndarray):
+        return isinstance(b, np.ndarray) and a.shape == b.shape and np.array_equal(a, b)
+    return a == b
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--reference", default="276e3b6")
@@ -72,21 +82,21 @@ def main() -> None:
     opts = ap.parse_args()
     old_geometry = reference_module(opts.reference, "hybridnest/geometry.py")
     old_simplify = reference_module(opts.reference, "hybridnest/simplify.py")
-    print(f"| ring | vertices | self_crossing: {opts.reference} | now | ratio | same "
-          f"| inflated to {DENSE_OUTLINE}: {opts.reference} | now | ratio | same |")
-    print("|---|---:|---:|---:|---:|---|---:|---:|---:|---|")
+    functions = {   # name -> (at the reference, now, its arguments for a ring)
+        "self_crossing": (old_geometry.self_crossing, geometry.self_crossing, lambda r: (r,)),
+        "convex_hull": (old_geometry.convex_hull, geometry.convex_hull, lambda r: (r,)),
+        f"inflated to {DENSE_OUTLINE}": (old_simplify.inflated, simplify.inflated, lambda r: (
+            [r], DENSE_OUTLINE, DENSE_INFLATION, DENSE_DEVIATION * diameter(r))),
+    }
+    print(f"| ring | vertices | function | {opts.reference} | now | ratio | same result |")
+    print("|---|---:|---|---:|---:|---:|---|")
     for n in map(int, opts.sizes.split(",")):
         for name, ring in (("smooth", wiggly(n, 0.0, n)), ("noisy", wiggly(n, 2e-3, n)), ("spiky", spiky(n))):
-            crossing_old, s_old = timed(old_geometry.self_crossing, ring)
-            crossing_new, s_new = timed(geometry.self_crossing, ring)
-            args = ([ring], DENSE_OUTLINE, DENSE_INFLATION, DENSE_DEVIATION * diameter(ring))
-            rings_old, i_old = timed(old_simplify.inflated, *args)
-            rings_new, i_new = timed(simplify.inflated, *args)
-            same = len(rings_old) == len(rings_new) and all(
-                a.shape == b.shape and np.array_equal(a, b) for a, b in zip(rings_old, rings_new))
-            print(f"| {name} | {n} | {s_old:.3f} s | {s_new:.4f} s | {s_old / s_new:.1f}x "
-                  f"| {'yes' if crossing_old == crossing_new else 'NO'} | {i_old:.3f} s | {i_new:.4f} s "
-                  f"| {i_old / i_new:.1f}x | {'yes' if same else 'NO'} |", flush=True)
+            for function, (old, new, args) in functions.items():
+                out_old, s_old = timed(old, *args(ring))
+                out_new, s_new = timed(new, *args(ring))
+                print(f"| {name} | {n} | {function} | {s_old:.4f} s | {s_new:.4f} s | {s_old / s_new:.1f}x "
+                      f"| {'yes' if same(out_old, out_new) else 'NO'} |", flush=True)
 
 
 if __name__ == "__main__":
