@@ -30,6 +30,8 @@ from .driver import Hooks, WorkerResult, run_worker
 
 STOP_POLL_S = 0.2
 FINISH_RESERVE_S = 0.3   # of the budget, kept for the parent: collect the results, write, exit
+HANDOUT_S_PER_VERTEX = 5e-6   # what a hand-out takes before one is timed, per vertex of the copies (the turn,
+                              # the verification, the files): 0.7 s on 120,000 (benchmarks/README.md, "Dense outlines")
 
 
 @dataclass
@@ -78,6 +80,13 @@ def offer_anytime(shared: Shared, inst: Instance, res: WorkerResult, stats: dict
         return took
 
 
+def handout_estimate_s(inst: Instance) -> float:
+    """What handing out a layout of the kit takes, before one is timed: in proportion to the
+    copies' vertices (milliseconds on most kits, a second on dense ones)."""
+    vertices = [len(it.outline) + sum(len(h) for h in it.holes) for it in inst.items]
+    return HANDOUT_S_PER_VERTEX * sum(vertices[k] for k in inst.copies)
+
+
 def _read_pickle(path: Path):
     try:
         return pickle.loads(path.read_bytes())
@@ -100,7 +109,7 @@ def worker_main(inst: Instance, seed: int, worker: int, ends_at: float | None, m
         signal.signal(signal.SIGINT, lambda *_: stop.set())
     last_poll = [0.0]
     written = [0.0]
-    finish_s = [0.0]
+    finish_s = [handout_estimate_s(inst)]   # until a hand-out is timed
 
     def should_stop() -> bool:
         now = time.monotonic()
