@@ -43,6 +43,11 @@ class Item:
     def rings(self) -> list[Ring]:
         return [self.outline, *self.holes]
 
+    @property
+    def vertices(self) -> int:
+        """Vertices of the outline and the holes together."""
+        return len(self.outline) + sum(len(h) for h in self.holes)
+
 
 @dataclass(frozen=True)
 class Instance:

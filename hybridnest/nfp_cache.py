@@ -34,7 +34,7 @@ def collision_rings(inst: Instance, k: int, scale: float) -> list[Ring]:
     outer = max(rings, key=signed_area)
     rings = [outer] + [r for r in rings if signed_area(r) < 0]
     size = diameter(it.outline)
-    if len(it.outline) + sum(len(h) for h in it.holes) > DENSE_OUTLINE:
+    if it.vertices > DENSE_OUTLINE:
         # simplified after growing: the grow has already filled notches narrower than the spacing
         rings = inflated(rings, DENSE_OUTLINE, DENSE_INFLATION, DENSE_DEVIATION * size)
     return _tamed(rings, size)

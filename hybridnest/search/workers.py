@@ -83,8 +83,7 @@ def offer_anytime(shared: Shared, inst: Instance, res: WorkerResult, stats: dict
 def handout_estimate_s(inst: Instance) -> float:
     """What handing out a layout of the kit takes, before one is timed: in proportion to the
     copies' vertices (milliseconds on most kits, a second on dense ones)."""
-    vertices = [len(it.outline) + sum(len(h) for h in it.holes) for it in inst.items]
-    return HANDOUT_S_PER_VERTEX * sum(vertices[k] for k in inst.copies)
+    return HANDOUT_S_PER_VERTEX * sum(it.vertices * it.quantity for it in inst.items)
 
 
 def _read_pickle(path: Path):
