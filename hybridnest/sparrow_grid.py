@@ -6,7 +6,10 @@ Heights: the sweep starts above the largest item's minimal rotated height (Sparr
 an item cannot fit) and ends at the seed's upper bound, the sum of the item diameters. Stage 1
 spends COARSE_SHARE of the budget on COARSE_HEIGHTS heights; stage 2 sweeps FINE_HEIGHTS heights
 within one coarse step around the best. Runs go CORES at a time (one process and one Sparrow thread each); every
-run's wall time counts against the budget, which includes Python's overhead.
+run's wall time counts against the budget, which includes Python's overhead. Sparrow takes whole seconds and
+each run ends RUN_OVERHEAD_S past them, so a sweep keeps only the rounds of runs that fit its share and
+spreads the whole seconds that fit over them (`plan`): the full grid at 1 s a run took 12.4 s at a 10 s
+budget (median over P8), past the budget Sparrow is measured at.
 
     python -m hybridnest.sparrow_grid INSTANCE --budget 60s [--cores 2] [--seed 0] [--out FILE.json]
 
@@ -35,6 +38,18 @@ COARSE_HEIGHTS = 12
 FINE_HEIGHTS = 6
 COARSE_SHARE = 0.5
 MIN_RUN_S = 1   # spyrrow takes whole seconds
+RUN_OVERHEAD_S = 0.5   # a run's wall time past its seconds (measured on p8_00: 1 s -> 1.40 s, 2 -> 2.56, 4 -> 4.34)
+
+
+def plan(heights: int, cores: int, share_s: float) -> list[int]:
+    """Seconds for each run of a sweep of `heights` runs, `cores` at a time, within `share_s` (a
+    run takes its seconds plus RUN_OVERHEAD_S): as many rounds of at least MIN_RUN_S as fit (at
+    least one), the whole seconds that fit spread over them (one round's runs take the same, and
+    rounds differ by at most one); runs of the rounds that do not fit are left out."""
+    rounds = min(math.ceil(heights / cores), max(1, int(share_s // (MIN_RUN_S + RUN_OVERHEAD_S))))
+    total = max(rounds * MIN_RUN_S, int(share_s - rounds * RUN_OVERHEAD_S))
+    per_round = [total // rounds + (r < total % rounds) for r in range(rounds)]
+    return [per_round[k // cores] for k in range(min(heights, rounds * cores))]
 
 
 def min_feasible_height(inst: Instance) -> float:
@@ -112,12 +127,15 @@ def grid_search(inst: Instance, budget_s: float, cores: int, seed: int) -> tuple
     runs = [0]
     history: list[list[float]] = []   # [seconds since the start, occupancy] at each new best
 
-    def sweep(heights: np.ndarray, share_s: float) -> np.ndarray:
-        rounds = math.ceil(len(heights) / cores)
-        seconds = max(MIN_RUN_S, int(share_s / rounds))
-        occ = np.zeros(len(heights))
+    def sweep(lo_h: float, hi_h: float, heights: int, share_s: float) -> tuple[np.ndarray, np.ndarray]:
+        """Sparrow at up to `heights` heights evenly from lo_h to hi_h within `share_s` (`plan`);
+        returns the heights run and the occupancy at each (0: none found)."""
+        seconds = plan(heights, cores, share_s)
+        n = len(seconds)
+        grid = np.linspace(lo_h, hi_h, n)
+        occ = np.zeros(n)
         with ProcessPoolExecutor(cores) as pool:
-            runs_at = {pool.submit(_attempt, inst, float(h), seconds, seed * 1000 + k): k for k, h in enumerate(heights)}
+            runs_at = {pool.submit(_attempt, inst, float(h), seconds[k], seed * 1000 + k): k for k, h in enumerate(grid)}
             for done in as_completed(runs_at):
                 layout = done.result()
                 if layout is None:
@@ -128,16 +146,14 @@ def grid_search(inst: Instance, budget_s: float, cores: int, seed: int) -> tuple
                 if sol.occupancy > best[1] and not sol.problems():
                     best[0], best[1] = sol, sol.occupancy
                     history.append([round(time.perf_counter() - t0, 3), round(sol.occupancy, 6)])
-        return occ
+        return grid, occ
 
-    coarse = np.linspace(lo, hi, COARSE_HEIGHTS)
-    occ = sweep(coarse, COARSE_SHARE * budget_s)
+    coarse, occ = sweep(lo, hi, COARSE_HEIGHTS, COARSE_SHARE * budget_s)
     h_star = coarse[int(np.argmax(occ))]
-    step = coarse[1] - coarse[0]
+    step = (hi - lo) / max(len(coarse) - 1, 1)
     left = budget_s - (time.perf_counter() - t0)
-    fine = np.linspace(max(lo, h_star - step), h_star + step, FINE_HEIGHTS)
-    if left >= MIN_RUN_S:
-        sweep(fine, left)
+    if left >= MIN_RUN_S + RUN_OVERHEAD_S:
+        sweep(max(lo, h_star - step), h_star + step, FINE_HEIGHTS, left)
     wall = time.perf_counter() - t0
     if best[0] is None:
         raise RuntimeError("Sparrow found no layout at any height")
