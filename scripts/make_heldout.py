@@ -9,7 +9,9 @@ change holds beyond the tiers it was measured on; never tune on it.
 - mixed: 4-8 distinct test-split outlines in 1-3 copies each, with spacing.
 
     hybridnest dataset build --out data/polygons.npz
-    python scripts/make_heldout.py data/polygons.npz [--out benchmarks/heldout]
+    python scripts/make_heldout.py data/polygons.npz [--out benchmarks/heldout] [--seed 2031]
+
+Another --seed draws another set of such kits (a fresh check nothing was tuned on either).
 """
 
 from __future__ import annotations
@@ -101,14 +103,15 @@ def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("npz")
     ap.add_argument("--out", default=str(ROOT / "benchmarks" / "heldout"))
+    ap.add_argument("--seed", type=int, default=SEED)
     args = ap.parse_args()
-    write_kits(args.npz, Path(args.out))
+    write_kits(args.npz, Path(args.out), args.seed)
 
 
-def write_kits(npz: str, out: Path) -> None:
-    """The tier's nine kits, drawn from the dataset at `npz`, as instance JSON in `out`."""
+def write_kits(npz: str, out: Path, seed: int = SEED) -> None:
+    """The tier's nine kits, drawn from the dataset at `npz` with `seed`, as instance JSON in `out`."""
     d, used = PolygonDataset(npz), used_outlines()
-    rng = np.random.default_rng(SEED)
+    rng = np.random.default_rng(seed)
     kits = ([boards(c, rng, i) for i, c in enumerate(BOARD_COPIES)]
             + [natural(d, c, rng, i, used) for i, c in enumerate(NATURAL_COPIES)]
             + [mixed(d, n, rng, i, used) for i, n in enumerate(MIXED_DISTINCT)])
