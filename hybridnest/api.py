@@ -15,10 +15,16 @@ from .instance import Instance, load_instance
 from .solution import Solution, load_solution, write_atomic
 
 
-# With the default worker count, budgets below this search in the calling process alone: starting
-# worker processes (about a second) costs more than a second worker gains (3 s budgets: one
-# in-process worker ahead on 4 of 4 kit x seed runs of pcb8 / land8; 4 s: behind on 3 of 4).
+# With the default worker count, budgets below these search in the calling process alone. Where
+# the workers must start as fresh processes (search.workers.can_fork), that start (about a
+# second) costs more than a second worker gains (3 s budgets: one in-process worker ahead on 4 of
+# 4 kit x seed runs of pcb8 / land8; 4 s: behind on 3 of 4). Forked workers start in milliseconds
+# (P8's first 8 kits x 2 seeds, 2 forked workers against one in the process: 3 s +1.34 pp, 10/6;
+# 1.5 s +0.18 pp, 7/6, both at their first layouts), but on 2 cores each sets up its collision
+# shapes and first layout at about 2/3 of one worker's speed: 20,000-vertex boards (bench_budget's
+# dense20k) at 2 s took 2.6 s in the process and 3.3 s forked, at 3 s 2.6 and 3.4 s (targets 3, 4 s).
 IN_PROCESS_BELOW_S = 4.0
+IN_PROCESS_FORKED_BELOW_S = 3.0
 
 
 def resolve_policy(inst: Instance, policy: str | Path) -> str | None:
@@ -53,16 +59,17 @@ def solve(instance: Instance | str | Path | dict, budget: float = 60.0, seed: in
     included; a fresh install's one-time kernel compile is not counted (it runs first, and
     `on_status` hears that it does; default: a warning on stderr). `moves` given: the budget is
     ignored, each worker makes exactly that many moves and the result is deterministic for seed
-    and worker count. workers: processes (default: all cores; below IN_PROCESS_BELOW_S seconds
-    of budget, the calling process alone). out: anytime JSON (+ .svg) rewritten whenever the
-    best layout improves. on_progress(best_occupancy, moves) is called about twice a second;
-    setting `stop` ends the search within a move and still returns the best layout. policy:
-    a checkpoint path, "auto" (the shipped checkpoint for the kit size when it is known to help,
-    else none) or "none"/None (heuristic proposals only); overrides `config.policy`.
+    and worker count. workers: processes (default: all cores; the calling process alone below
+    IN_PROCESS_FORKED_BELOW_S seconds of budget, or IN_PROCESS_BELOW_S where worker processes
+    cannot be forked). out: anytime JSON (+ .svg) rewritten whenever the best layout improves.
+    on_progress(best_occupancy, moves) is called about twice a second; setting `stop` ends the
+    search within a move and still returns the best layout. policy: a checkpoint path, "auto"
+    (the shipped checkpoint for the kit size when it is known to help, else none) or
+    "none"/None (heuristic proposals only); overrides `config.policy`.
     """
     from hybridnest.search.config import SearchConfig
     from hybridnest.search.warmup import ensure_compiled
-    from hybridnest.search.workers import Shared, finished_solution, run_parallel
+    from hybridnest.search.workers import Shared, can_fork, finished_solution, run_parallel
 
     started = (time.monotonic() if started is None else started) + ensure_compiled(on_status)
     inst = instance if isinstance(instance, Instance) else load_instance(instance)
@@ -72,7 +79,8 @@ def solve(instance: Instance | str | Path | dict, budget: float = 60.0, seed: in
     if policy is not None:
         cfg = replace(cfg, policy=resolve_policy(inst, policy))
     if workers is None:
-        workers = 1 if moves is None and budget < IN_PROCESS_BELOW_S else os.cpu_count() or 1
+        alone_below = IN_PROCESS_FORKED_BELOW_S if can_fork() else IN_PROCESS_BELOW_S
+        workers = 1 if moves is None and budget < alone_below else os.cpu_count() or 1
     workers = max(1, workers)
     stats = {"budget_s": None if moves is not None else budget, "seed": seed, "workers": workers,
              "policy": cfg.policy}

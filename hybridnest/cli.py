@@ -414,7 +414,7 @@ def build_parser() -> argparse.ArgumentParser:
     s.add_argument("instance")
     s.add_argument("--budget", default="60s", help="wall-clock budget: 90s, 10m, 1h (default 60s)")
     s.add_argument("--seed", type=int, default=0)
-    s.add_argument("--workers", type=int, default=None, help="worker processes (default: all cores; below 4 s of budget, one in-process)")
+    s.add_argument("--workers", type=int, default=None, help="worker processes (default: all cores; below 3 s of budget, one in-process)")
     s.add_argument("--out", default=None, help="solution file (default <name>.solution.json)")
     s.add_argument("--warm-start", default=None, help="a solution JSON to start from")
     s.add_argument("--moves", type=int, default=None, help="moves per worker: a deterministic run")

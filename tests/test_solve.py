@@ -210,3 +210,76 @@ def test_history_records_every_new_best(small_kit):
     history = sol.stats["history"]
     assert history and all(a[0] <= b[0] and a[1] < b[1] for a, b in zip(history, history[1:]))
     assert history[-1][1] <= sol.occupancy + 1e-6   # the final layout is turned to its best whole rotation
+
+
+def test_workers_fork_only_where_it_is_safe(small_kit):
+    """Forked from a process of one thread without torch; from one with another thread alive,
+    as fresh loky processes (a fork copies no other thread, and a lock it held stays held).
+    Both find a valid layout."""
+    from hybridnest.search import workers
+
+    code = ("import threading, sys\n"
+            "from hybridnest import load_instance, solve\n"
+            "from hybridnest.search import workers\n"
+            "if sys.argv[1] == 'thread':\n"
+            "    threading.Thread(target=threading.Event().wait, daemon=True).start()\n"
+            "print(workers.can_fork())\n"
+            f"sol = solve(load_instance({str(small_kit)!r}), budget=5, workers=2)\n"
+            "assert not sol.problems() and sol.stats['moves'] > 0\n")
+    for mode, forks in (("alone", sys.platform == "linux"), ("thread", False)):
+        p = subprocess.run([sys.executable, "-c", code, mode], capture_output=True, text=True, timeout=120)
+        assert p.returncode == 0, p.stderr[-2000:]
+        assert p.stdout.split()[0] == str(forks)
+    assert workers.can_fork() == (sys.platform == "linux" and "torch" not in sys.modules
+                                   and __import__("threading").active_count() == 1)
+
+
+@pytest.mark.skipif(not sys.platform.startswith("linux"), reason="forks")
+def test_a_forked_workers_error_reaches_the_caller(tmp_path):
+    """As the worker raised it (an input error found by a worker stays an exit-2 error), and a
+    worker that dies says so."""
+    code = ("import os, threading\n"
+            "from pathlib import Path\n"
+            "from hybridnest.errors import InputError\n"
+            "from hybridnest.search import workers\n"
+            "def boom(*args):\n"
+            "    raise InputError('kit: no layout')\n"
+            f"shared = workers.Shared(Path({str(tmp_path)!r}), None, False)\n"
+            "for target, expected in ((boom, InputError), (lambda *a: os._exit(3), RuntimeError)):\n"
+            "    workers.worker_main = target\n"
+            "    try:\n"
+            "        workers._run_forked([()] * 2, None, threading.Event(), shared)\n"
+            "    except expected as e:\n"
+            "        print(type(e).__name__, e)\n")
+    p = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=60)
+    assert p.returncode == 0, p.stderr[-2000:]
+    assert p.stdout.splitlines() == ["InputError kit: no layout",
+                                     "RuntimeError internal error: a search worker died (exit code 3)"]
+
+
+@pytest.mark.skipif(not sys.platform.startswith("linux"), reason="reads /proc")
+def test_workers_stop_when_the_parent_dies(small_kit, tmp_path):
+    out = tmp_path / "anytime.json"
+    p = subprocess.Popen([sys.executable, "-m", "hybridnest", "solve", str(small_kit), "--budget", "5m",
+                          "--workers", "2", "--out", str(out), "--quiet"],
+                         stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    deadline = time.time() + 60
+    while not out.exists() and time.time() < deadline:
+        time.sleep(0.2)
+    assert out.exists(), "no anytime file within 60 s"
+    children = [int(c) for c in open(f"/proc/{p.pid}/task/{p.pid}/children").read().split()]
+    assert children
+    p.kill()
+    p.wait()
+    deadline = time.time() + 10
+    while any(map(_running, children)) and time.time() < deadline:
+        time.sleep(0.2)
+    alive = [c for c in children if _running(c)]
+    assert not alive, f"workers {alive} outlived their parent"
+
+
+def _running(pid: int) -> bool:
+    try:
+        return open(f"/proc/{pid}/stat").read().rsplit(")", 1)[1].split()[0] != "Z"
+    except OSError:
+        return False

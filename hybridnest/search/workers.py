@@ -1,5 +1,5 @@
-"""Parallel search: independent seeds in joblib worker processes that share elites and write the
-anytime best through a shared folder (DESIGN §6).
+"""Parallel search: independent seeds in worker processes (forked on Linux, else joblib's loky)
+that share elites and write the anytime best through a shared folder (DESIGN §6).
 
 Each worker periodically (SearchConfig.share_every_s) writes its best elites and status to the
 folder and reads the others' elites into its own buffer; whenever it holds the best layout any
@@ -12,8 +12,11 @@ from __future__ import annotations
 
 import fcntl
 import importlib.util
+import multiprocessing
+import os
 import pickle
 import signal
+import sys
 import threading
 from contextlib import ExitStack
 import time
@@ -100,12 +103,15 @@ def worker_main(inst: Instance, seed: int, worker: int, ends_at: float | None, m
     decides), so the time it took to start counts against the budget. It stops early by what
     handing out a best layout takes (turned, verified and written: timed on the workers'
     offers), so that the parent's last steps fit the budget too. In a child process (no `stop`
-    given) SIGINT ends it gracefully; in the calling process the caller owns the signals and
-    sets `stop`."""
+    given) SIGINT or SIGTERM, or the parent's death, ends it gracefully; in the calling process
+    the caller owns the signals and sets `stop`."""
     budget_s = None if ends_at is None else max(0.0, ends_at - time.time())
+    parent = None   # in a child process: the parent's pid, to stop should it die
     if stop is None:
         stop = threading.Event()
-        signal.signal(signal.SIGINT, lambda *_: stop.set())
+        for signum in (signal.SIGINT, signal.SIGTERM):   # a forked worker holds the CLI's handlers until here
+            signal.signal(signum, lambda *_: stop.set())
+        parent = os.getppid()
     last_poll = [0.0]
     written = [0.0]
     finish_s = [handout_estimate_s(inst)]   # until a hand-out is timed
@@ -114,7 +120,7 @@ def worker_main(inst: Instance, seed: int, worker: int, ends_at: float | None, m
         now = time.monotonic()
         if now - last_poll[0] > STOP_POLL_S:
             last_poll[0] = now
-            if shared.stop_file.exists():
+            if shared.stop_file.exists() or parent is not None and os.getppid() != parent:
                 stop.set()
             finish_s[0] = max(finish_s[0], shared.handed_out()[1])   # another worker's hand-out
         return stop.is_set()
@@ -164,7 +170,8 @@ def run_parallel(inst: Instance, seed: int, workers: int, budget_s: float | None
     stop = stop or threading.Event()
     with ExitStack() as stack:
         endpoints: list = [None] * workers
-        if _wants_server(cfg):
+        serving = _wants_server(cfg)
+        if serving:
             from .inference_server import InferenceServer
 
             server = stack.enter_context(InferenceServer(cfg.policy, workers))
@@ -172,7 +179,7 @@ def run_parallel(inst: Instance, seed: int, workers: int, budget_s: float | None
                 shared.stop_file.touch()
             endpoints = [server.endpoint(w) for w in range(workers)]
         return _run_workers([(inst, seed, w, ends_at, moves, cfg, warm, shared, stats, endpoints[w])
-                             for w in range(workers)], on_progress, stop, shared)
+                             for w in range(workers)], on_progress, stop, shared, forkable=not serving)
 
 
 def _wants_server(cfg: SearchConfig) -> bool:
@@ -198,7 +205,10 @@ def _torch_has_gpu_build() -> bool:
     return any(lib.glob("libtorch_cuda*")) or any(lib.glob("libtorch_hip*"))
 
 
-def _run_workers(args: list[tuple], on_progress, stop: threading.Event, shared: Shared) -> list[WorkerResult]:
+def _run_workers(args: list[tuple], on_progress, stop: threading.Event, shared: Shared,
+                 forkable: bool = True) -> list[WorkerResult]:
+    """The workers of `args` to completion; forked where `forkable` (not with an inference
+    server's queues) and `can_fork`."""
     workers = len(args)
     if workers == 1:
         done = threading.Event()
@@ -209,6 +219,8 @@ def _run_workers(args: list[tuple], on_progress, stop: threading.Event, shared: 
         finally:
             done.set()
             ticker.join()
+    if forkable and can_fork():   # the workers start in milliseconds, with the parent's modules and kernels loaded
+        return _run_forked(args, on_progress, stop, shared)
     from joblib import Parallel, delayed
 
     results: list = []
@@ -226,6 +238,54 @@ def _run_workers(args: list[tuple], on_progress, stop: threading.Event, shared: 
     if failure:
         raise failure[0]
     return results
+
+
+def _run_forked(args: list[tuple], on_progress, stop: threading.Event, shared: Shared) -> list[WorkerResult]:
+    """The workers as forked processes, each sending its result back through a pipe and exiting
+    (one whose parent died finds none to send to, and exits too)."""
+    ctx = multiprocessing.get_context("fork")
+    readers, processes = [], []
+    for a in args:
+        reader, writer = ctx.Pipe(duplex=False)
+        process = ctx.Process(target=_forked_worker, args=(writer, a), daemon=True)
+        process.start()
+        writer.close()
+        readers.append(reader)
+        processes.append(process)
+    _watch(shared, stop, on_progress, lambda: all(r.poll() for r in readers))   # a result, or a worker's end
+    results = []
+    for reader, process in zip(readers, processes):
+        try:
+            results.append(reader.recv())
+        except EOFError:
+            process.join()
+            results.append(RuntimeError(f"internal error: a search worker died (exit code {process.exitcode})"))
+        process.join()
+    for r in results:
+        if isinstance(r, BaseException):   # as the worker raised it (an input error stays one)
+            raise r
+    return results
+
+
+def _forked_worker(writer, args: tuple) -> None:
+    try:
+        result = worker_main(*args)
+    except BaseException as e:
+        result = e
+    try:
+        writer.send(result)
+    except OSError:   # the parent is gone
+        pass
+
+
+def can_fork() -> bool:
+    """Whether the workers may be forked from this process: on Linux, from a process of one
+    thread that has not loaded torch (a fork copies no other thread, and a lock one of them
+    held stays held). Else they start as fresh loky processes: each imports the package and
+    loads the kernels again, 0.75 s on 2 cores before the first layout (a tenth of a 10 s
+    budget; forked, 15 ms)."""
+    return (sys.platform == "linux" and "fork" in multiprocessing.get_all_start_methods()
+            and threading.active_count() == 1 and "torch" not in sys.modules)
 
 
 def _watch(shared: Shared, stop: threading.Event, on_progress, finished: Callable[[], bool]) -> None:
