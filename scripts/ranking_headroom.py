@@ -17,8 +17,9 @@ draws where the heuristic takes one:
   weighted overlap wins, as the separator already chooses between its current and one other.
 - `construct` and `recreate`: the rotation of each copy a constructive start, or a
   ruin-and-recreate move, puts back: each drawn one is placed, the least cost wins.
-- `ruin`: a whole ruin-and-recreate move, which copies it lifts included: N such moves from the
-  same layout, the least cost of those not worse wins.
+- `ruin`: a whole ruin-and-recreate move, which copies it lifts included: the search's own
+  `ruin_draws` set to N, so N such moves are made from the same layout and the least cost of
+  those not worse wins.
 
 Its gap is what a perfect, free ranker of that decision's draws would add; where it is below
 issue 20's +0.3 pp, no learned ranking of them can reach the target at any cost. Beside it the
@@ -101,30 +102,14 @@ def oracle_insert_copies(draws: int):
     return insert_copies
 
 
-def oracle_ruin(draws: int):
-    """`proposals.ruin_and_recreate` as the best of `draws` whole ruin-and-recreate moves from the
-    same layout: which copies are lifted (a side, or a copy and its neighbours) and how they go
-    back, the least cost of those not worse than the layout's."""
-    plain = proposals.ruin_and_recreate
-
-    def ruin_and_recreate(inst, cache, rotations, layout, cost, cfg, rng, prior=None):
-        best = None
-        for _ in range(draws):
-            moved = plain(inst, cache, rotations, layout, cost, cfg, rng, prior)
-            if moved is not None and (best is None or moved[1] < best[1]):
-                best = moved
-        return best
-    return ruin_and_recreate
-
-
 # decision -> (module, name of the function the oracle stands in for, the oracle given draws);
-# `separate` needs none: the search's `separator_rotations` is its best of N
+# `separate` and `ruin` need none: a setting of the search's is their best of N
 PATCHES = {
     "relocate": (proposals, "relocate", oracle_relocate),
     "construct": (constructive, "insert_copies", oracle_insert_copies),
     "recreate": (proposals, "insert_copies", oracle_insert_copies),
-    "ruin": (proposals, "ruin_and_recreate", oracle_ruin),
 }
+SETTINGS = {"separate": "separator_rotations", "ruin": "ruin_draws"}
 DECISIONS = ["relocate", "separate", "construct", "recreate", "ruin"]
 
 
@@ -133,7 +118,7 @@ def oracle(decision: str | None, draws: int, cfg: SearchConfig):
     """The search's config with `decision`'s draws ranked by the oracle (None: as it is); a
     stood-in function is put back after."""
     if decision not in PATCHES:
-        yield cfg if decision is None else replace(cfg, separator_rotations=draws)
+        yield cfg if decision is None else replace(cfg, **{SETTINGS[decision]: draws})
         return
     module, name, make = PATCHES[decision]
     plain = getattr(module, name)

@@ -18,7 +18,7 @@ from hybridnest.forbidden import best_placement
 from hybridnest.layout import Layout, copy_boxes
 from hybridnest.verify import placement_problem
 from hybridnest.search.elite_buffer import EliteBuffer
-from hybridnest.search.proposals import RotationProposal, move_window, relocate, ruin_and_recreate
+from hybridnest.search.proposals import RotationProposal, heuristic_move, move_window, relocate, ruin_and_recreate
 
 from conftest import EXAMPLES
 
@@ -133,6 +133,27 @@ def test_ruin_and_recreate_is_valid_and_never_worse(side_ruin):
         assert layout_problems(inst, layout) == []
         area, accepted = new_area, accepted + 1
     assert accepted > 0
+
+
+def test_a_ruin_move_keeps_the_least_cost_of_ruin_draws():
+    """ruin_draws ruin-and-recreate moves from the same layout, the least cost of those not
+    worse kept: as the same draws made one by one."""
+    inst = load_instance(EXAMPLES / "pcb8.json")
+    cfg = SearchConfig(ruin_rate=1.0, ruin_draws=3)
+    cache = NFPCache(inst)
+    layout = construct(inst, cache, RotationProposal(inst, cfg).draw, np.random.default_rng(0))
+    cost = layout_cost(inst, layout)
+    for seed in range(6):   # each from the same rotation proposals' state (they remember angles drawn)
+        name, best = heuristic_move(inst, cache, RotationProposal(inst, cfg), layout, cost, cfg,
+                                    np.random.default_rng(seed))
+        rng, rotations = np.random.default_rng(seed), RotationProposal(inst, cfg)
+        rng.random()   # the move's kind
+        made = [ruin_and_recreate(inst, cache, rotations, layout, cost, cfg, rng) for _ in range(3)]
+        costs = [m[1] for m in made if m is not None]
+        assert name == "ruin_and_recreate"
+        assert (best is None) == (not costs)
+        if best is not None:
+            assert best[1] == min(costs) and layout_problems(inst, best[0]) == []
 
 
 def test_whole_layout_turns_to_its_minimum_rectangle():

@@ -29,6 +29,7 @@ class SearchConfig:
     boundary_pick: float = 0.6      # share of moves that pick a copy on the bounding box's edge
     ruin_rate: float = 0.2          # share of moves that lift and reinsert 2..ruin_max copies
     ruin_max: int = 3
+    ruin_draws: int = 1             # a ruin-and-recreate move makes this many from the same layout, the least cost kept
     window_above: int = 40          # on kits of more copies, moves read only the NFPs near where they place ...
     window_size: float = 3.0        # ... within this many typical copy extents of an anchor copy, each way
     side_ruin: float = 0.0          # share of ruins that lift every copy touching one side of the box
@@ -105,9 +106,9 @@ class SearchConfig:
         if cfg.compress_axis not in ("uniform", "bandit"):
             raise ValueError(f"compress_axis must be 'uniform' or 'bandit', got {cfg.compress_axis!r}")
         if min(cfg.prior_rotations, cfg.prior_copies, cfg.prior_moves, cfg.prior_elites, cfg.prior_slices,
-               cfg.prior_every, cfg.elite_tournament, cfg.separator_rotations) < 1:
+               cfg.prior_every, cfg.elite_tournament, cfg.separator_rotations, cfg.ruin_draws) < 1:
             raise ValueError("prior_rotations, prior_copies, prior_moves, prior_elites, prior_slices, prior_every, "
-                             "elite_tournament and separator_rotations must be >= 1")
+                             "elite_tournament, separator_rotations and ruin_draws must be >= 1")
         if not 0 <= cfg.prior_angles <= 1 or not 0 <= cfg.edge_rotation <= 1 or cfg.edge_count < 1:
             raise ValueError("prior_angles and edge_rotation must be in [0, 1], edge_count >= 1")
         if not 0 <= cfg.reshape_share <= 1 or cfg.reshape_max < 1 or cfg.reshape_slack < 0:

@@ -233,7 +233,11 @@ def ruin_and_recreate(inst: Instance, cache: NFPCache, rotations: RotationPropos
 def heuristic_move(inst: Instance, cache: NFPCache, rotations: RotationProposal, layout: Layout,
                    cost: float, cfg: SearchConfig, rng: np.random.Generator,
                    prior=None) -> tuple[str, tuple[Layout, float] | None]:
-    """One move of the heuristic's mix: a ruin-and-recreate with probability `ruin_rate`, else
-    a relocation; the move's name and its result (None when it would be worse)."""
-    move = ruin_and_recreate if rng.random() < cfg.ruin_rate else relocate
-    return move.__name__, move(inst, cache, rotations, layout, cost, cfg, rng, prior)
+    """One move of the heuristic's mix: a ruin-and-recreate with probability `ruin_rate` (the
+    least cost of `ruin_draws` of them from the layout), else a relocation; the move's name and
+    its result (None when it would be worse)."""
+    if rng.random() >= cfg.ruin_rate:
+        return "relocate", relocate(inst, cache, rotations, layout, cost, cfg, rng, prior)
+    made = [m for _ in range(cfg.ruin_draws)
+            if (m := ruin_and_recreate(inst, cache, rotations, layout, cost, cfg, rng, prior)) is not None]
+    return "ruin_and_recreate", min(made, key=lambda m: m[1], default=None)

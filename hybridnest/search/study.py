@@ -42,6 +42,7 @@ def suggest(trial: optuna.Trial, base: SearchConfig) -> SearchConfig:
         boundary_pick=trial.suggest_float("boundary_pick", 0.0, 1.0),
         ruin_rate=trial.suggest_float("ruin_rate", 0.0, 0.5),
         side_ruin=trial.suggest_float("side_ruin", 0.0, 1.0),
+        ruin_draws=trial.suggest_int("ruin_draws", 1, 4),
         compress_share=trial.suggest_float("compress_share", 0.0, 0.9),
         compress_ratio=trial.suggest_float("compress_ratio", 5e-4, 0.05, log=True),
         compress_swap=trial.suggest_float("compress_swap", 0.0, 0.5),
