@@ -127,10 +127,15 @@ def _cmd_solve(args) -> int:
     from .search.warmup import ensure_compiled
     from .solution import load_solution
 
+    budget = parse_budget(args.budget)
+    progress = Progress(None if args.moves is not None else budget, args.quiet)
+    # the budget counts from the command's start (imports and loading included), but not the
+    # kernels' one-time compile of a fresh install, which runs first and says so: reading the kit
+    # runs kernels too (a fresh install's first 10 s solve spent its whole budget compiling them there)
+    progress.t0 = command_started() + ensure_compiled(progress.note)
     inst = _instance(args)
     warm = load_solution(inst, args.warm_start) if args.warm_start else None
     cfg = _search_config(args.config)
-    budget = parse_budget(args.budget)
     if args.workers is not None and args.workers < 1:
         raise InputError("--workers: must be >= 1")
     if args.moves is not None and args.moves < 0:
@@ -148,10 +153,6 @@ def _cmd_solve(args) -> int:
 
     signal.signal(signal.SIGINT, on_signal)
     signal.signal(signal.SIGTERM, on_signal)
-    # the budget counts from the command's start (imports and loading included), but not the
-    # kernels' one-time compile of a fresh install, which runs first and says so
-    progress = Progress(None if args.moves is not None else budget, args.quiet)
-    progress.t0 = command_started() + ensure_compiled(progress.note)
     sol = solve(inst, budget=budget - EXIT_RESERVE_S, seed=args.seed, workers=args.workers, moves=args.moves,
                 warm_start=warm, config=cfg, out=out, on_progress=progress, stop=stop, policy=args.policy,
                 started=progress.t0)

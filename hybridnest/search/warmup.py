@@ -1,7 +1,7 @@
 """The numba kernels, compiled once before a budget starts (a fresh install's first run).
 
 Every kernel is cached on disk (`numba.njit(cache=True)`), but a fresh install, or a changed
-source file, has no valid cache: compiling all of them takes about 17 s on one core, and each
+source file, has no valid cache: compiling all of them takes about a minute on one core (47-70 s here), and each
 worker process would compile them at once, inside the user's budget (issue 19: a first 30 s
 solve spent 25 s at 0 %). So `solve` asks first whether any kernel lacks a fresh cache and, if
 one does, compiles them all in the calling process on a small kit that reaches every kernel,
@@ -25,7 +25,7 @@ from . import separator
 from .config import SearchConfig
 
 KERNEL_MODULES = (arrangement, edge_grid, geometry, nfp, simplify, verify, separator)
-COMPILE_MESSAGE = "compiling geometry kernels, first run only (about 20 s)"
+COMPILE_MESSAGE = "compiling geometry kernels, first run only (about a minute)"
 
 # Small, and every feature a kernel specializes on: a frame with a hole that takes other copies
 # (NFPs of holed shapes both ways), non-convex and convex copies, quantities and spacing.
