@@ -27,6 +27,13 @@ def run_cli(*argv, timeout=300):
                           capture_output=True, text=True, timeout=timeout)
 
 
+def run_python(code: str, *argv: str, timeout: float) -> subprocess.CompletedProcess:
+    """`code` in a fresh interpreter (a process of its own kernels, threads and modules); it must exit 0."""
+    p = subprocess.run([sys.executable, "-c", code, *argv], capture_output=True, text=True, timeout=timeout)
+    assert p.returncode == 0, p.stderr[-2000:]
+    return p
+
+
 @pytest.mark.parametrize("name", ["holes", "quantities-spacing", "rot90", "pcb4"])
 def test_examples_solve_valid(name):
     inst = load_instance(EXAMPLES / f"{name}.json")
@@ -146,8 +153,7 @@ def test_warmup_leaves_no_kernel_to_compile():
         "for inst in kits:\n"
         "    solve(inst, moves=150, workers=1)\n"
         "assert misses() == before, [f.__name__ for f in warmup.kernels() if f.stats.cache_misses]\n")
-    p = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=600)
-    assert p.returncode == 0, p.stderr[-2000:]
+    run_python(code, timeout=600)
 
 
 @pytest.mark.parametrize("sig, code", [(signal.SIGINT, 130), (signal.SIGTERM, 143)])
@@ -227,9 +233,7 @@ def test_workers_fork_only_where_it_is_safe(small_kit):
             f"sol = solve(load_instance({str(small_kit)!r}), budget=5, workers=2)\n"
             "assert not sol.problems() and sol.stats['moves'] > 0\n")
     for mode, forks in (("alone", sys.platform == "linux"), ("thread", False)):
-        p = subprocess.run([sys.executable, "-c", code, mode], capture_output=True, text=True, timeout=120)
-        assert p.returncode == 0, p.stderr[-2000:]
-        assert p.stdout.split()[0] == str(forks)
+        assert run_python(code, mode, timeout=120).stdout.split()[0] == str(forks)
     assert workers.can_fork() == (sys.platform == "linux" and "torch" not in sys.modules
                                    and __import__("threading").active_count() == 1)
 
@@ -251,10 +255,8 @@ def test_a_forked_workers_error_reaches_the_caller(tmp_path):
             "        workers._run_forked([()] * 2, None, threading.Event(), shared)\n"
             "    except expected as e:\n"
             "        print(type(e).__name__, e)\n")
-    p = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=60)
-    assert p.returncode == 0, p.stderr[-2000:]
-    assert p.stdout.splitlines() == ["InputError kit: no layout",
-                                     "RuntimeError internal error: a search worker died (exit code 3)"]
+    assert run_python(code, timeout=60).stdout.splitlines() == [
+        "InputError kit: no layout", "RuntimeError internal error: a search worker died (exit code 3)"]
 
 
 @pytest.mark.skipif(not sys.platform.startswith("linux"), reason="reads /proc")
