@@ -57,10 +57,7 @@ CROSSING_SAMPLES = 20000
 # above Clipper2's rounding (see CLIPPER_RANGE). The verifier can then be strict.
 COLLISION_MARGIN = 1e-6
 
-# NFPs kept turned into their fixed copy's orientation (an LRU per cache): a move of one copy
-# reads the NFPs against every other copy, so with many copies turning them was most of a move.
-ORIENTED_NFPS = 16384
-# packs of them for the separator's kernels (NFPCache.packed): one per moving item and rotation
+# packs of turned NFPs for the separator's kernels (NFPCache.packed): one per moving item and rotation
 PACKED_NFPS = 512
 
 # Boxes of turned outlines remembered per instance (layout.rotated_box) before the memo restarts.

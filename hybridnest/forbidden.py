@@ -40,10 +40,7 @@ def forbidden_boundary(inst: Instance, cache: NFPCache, layout: Layout, c: int, 
         boxes = copy_boxes(inst, layout) if boxes is None else boxes
         keep &= cache.may_reach(boxes, copies, rotated_box(inst, int(copies[c]), rot), int(copies[c]), window)
     others = np.flatnonzero(keep)
-    rings: list[Ring] = []
-    for j in others:
-        rings += cache.placed(int(copies[j]), float(layout.rotation[j]), layout.translation[j],
-                              int(copies[c]), rot)
+    rings = cache.placed(copies[others], layout.rotation[others], layout.translation[others], int(copies[c]), rot)
     if window is not None:
         return box_minus_region(window, rings, cache.scale)
     if len(others) <= 1:

@@ -9,7 +9,6 @@ collision shapes keep the true outlines `spacing` apart.
 
 from __future__ import annotations
 
-import math
 import time
 from collections import OrderedDict
 from typing import NamedTuple
@@ -19,7 +18,7 @@ import numpy as np
 import shapely
 
 from .constants import (CLIPPER_RANGE, COLLISION_MARGIN, CROSSING_SAMPLES, DENSE_DEVIATION, DENSE_INFLATION,
-                        DENSE_OUTLINE, NFP_CROSSINGS, ORIENTED_NFPS, PACKED_NFPS)
+                        DENSE_OUTLINE, NFP_CROSSINGS, PACKED_NFPS)
 from .geometry import Ring, diameter, offset_polygon, packed_rings, signed_area
 from .instance import Instance
 from .nfp import Shape, convolution_crossings, no_fit_polygon
@@ -71,21 +70,27 @@ class _StoredNFP(NamedTuple):
 
 
 @numba.njit(cache=True)
-def _turned(pts, nxt, radians, sign):
-    """`pts` turned by `radians` and scaled by `sign` (±1), their edges (x0, y0, x1, y1; each
-    vertex to nxt of it) and their box: an OrientedNFP's arrays in one pass."""
-    c, s = sign * np.cos(radians), sign * np.sin(radians)
-    n = pts.shape[0]
+def _turned(pts, nxt, first, radians, sign, shift):
+    """Groups of stored NFPs (group g: vertices first[g]:first[g + 1], nxt within the group)
+    each turned by its own `radians`, scaled by its `sign` (±1) and moved by its `shift`: the
+    vertices, their edges (x0, y0, x1, y1; each vertex to its successor) and each group's box,
+    in one pass over every group (a move reads the NFPs against every other copy)."""
+    n, groups = pts.shape[0], radians.shape[0]
     out = np.empty((n, 2))
-    for i in range(n):
-        out[i, 0] = c * pts[i, 0] - s * pts[i, 1]
-        out[i, 1] = s * pts[i, 0] + c * pts[i, 1]
     edges = np.empty((n, 4))
-    for i in range(n):
-        edges[i, 0], edges[i, 1] = out[i, 0], out[i, 1]
-        edges[i, 2], edges[i, 3] = out[nxt[i], 0], out[nxt[i], 1]
-    box = np.array([out[:, 0].min(), out[:, 1].min(), out[:, 0].max(), out[:, 1].max()])
-    return out, edges, box
+    boxes = np.empty((groups, 4))
+    for g in range(groups):
+        c, s = sign[g] * np.cos(radians[g]), sign[g] * np.sin(radians[g])
+        lo, hi = first[g], first[g + 1]
+        for i in range(lo, hi):
+            out[i, 0] = c * pts[i, 0] - s * pts[i, 1] + shift[g, 0]
+            out[i, 1] = s * pts[i, 0] + c * pts[i, 1] + shift[g, 1]
+        for i in range(lo, hi):
+            j = lo + nxt[i]
+            edges[i, 0], edges[i, 1], edges[i, 2], edges[i, 3] = out[i, 0], out[i, 1], out[j, 0], out[j, 1]
+        boxes[g, 0], boxes[g, 1] = out[lo:hi, 0].min(), out[lo:hi, 1].min()
+        boxes[g, 2], boxes[g, 3] = out[lo:hi, 0].max(), out[lo:hi, 1].max()
+    return out, edges, boxes
 
 
 def _angle_key(degrees: float) -> float:
@@ -102,7 +107,6 @@ class NFPCache:
         self.pad = np.array([max(shapely.Polygon(it.outline).distance(shapely.points(r[0])).max(), 0.0)
                              for it, r in zip(inst.items, rings)])
         self._store: dict[tuple[int, int, float], _StoredNFP] = {}   # a <= b only (DESIGN §4)
-        self._oriented: OrderedDict[tuple[int, int, float, float], OrientedNFP] = OrderedDict()
         self._packed: OrderedDict[tuple, tuple] = OrderedDict()
         self.computed = 0
         self.compute_s = 0.0   # time spent computing NFPs
@@ -124,24 +128,33 @@ class NFPCache:
             self.compute_s += time.perf_counter() - t0
         return hit
 
+    def _turn(self, fixed: list[tuple[int, float]], b: int, rot_b: float,
+              shift: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, list]:
+        """The NFPs of each (item a, rotation rot_a) in `fixed`, moved by its row of `shift`
+        (default: none), for item b moving at rotation rot_b: R_a NFP(A, R_{b-a} B), or for
+        a > b, where the cache holds NFP(B, R_{a-b} A), −R_b of it. All in one kernel call:
+        (vertices, edges, first (key g's: first[g]:first[g + 1]), boxes, each key's stored NFP)."""
+        stored, turn, sign = [], [], []
+        for a, rot_a in fixed:
+            if a <= b:
+                stored.append(self._canonical(a, b, rot_b - rot_a))
+                turn.append(rot_a)
+                sign.append(1.0)
+            else:
+                stored.append(self._canonical(b, a, rot_a - rot_b))
+                turn.append(rot_b)
+                sign.append(-1.0)
+        first = np.zeros(len(stored) + 1, dtype=np.int64)
+        np.cumsum([len(n.pts) for n in stored], out=first[1:])
+        pts, edges, boxes = _turned(np.concatenate([n.pts for n in stored]), np.concatenate([n.nxt for n in stored]),
+                                    first, np.radians(turn), np.array(sign),
+                                    np.zeros((len(stored), 2)) if shift is None else shift)
+        return pts, edges, first, boxes, stored
+
     def oriented(self, a: int, rot_a: float, b: int, rot_b: float) -> OrientedNFP:
-        """NFP of item a at rotation rot_a (translation 0) for item b moving at rotation rot_b:
-        R_a NFP(A, R_{b-a} B), or for a > b, where the cache holds NFP(B, R_{a-b} A), −R_b of it."""
-        key = (a, b, rot_a, rot_b)
-        hit = self._oriented.get(key)
-        if hit is not None:
-            self._oriented.move_to_end(key)
-            return hit
-        if a <= b:
-            stored, turn, sign = self._canonical(a, b, rot_b - rot_a), rot_a, 1.0
-        else:
-            stored, turn, sign = self._canonical(b, a, rot_a - rot_b), rot_b, -1.0
-        pts, edges, box = _turned(stored.pts, stored.nxt, math.radians(turn), sign)
-        hit = OrientedNFP([pts[i:j] for i, j in stored.spans], edges, box)
-        self._oriented[key] = hit
-        if len(self._oriented) > ORIENTED_NFPS:
-            self._oriented.popitem(last=False)
-        return hit
+        """NFP of item a at rotation rot_a (translation 0) for item b moving at rotation rot_b."""
+        pts, edges, _, boxes, (stored,) = self._turn([(a, rot_a)], b, rot_b)
+        return OrientedNFP([pts[i:j] for i, j in stored.spans], edges, boxes[0])
 
     def packed(self, keys: tuple[tuple[int, float], ...], b: int, rot_b: float) -> tuple:
         """The oriented NFPs of every (item, rotation) in `keys` for item b moving at rot_b, packed
@@ -152,10 +165,8 @@ class NFPCache:
         if hit is not None:
             self._packed.move_to_end(key)
             return hit
-        nfps = [self.oriented(a, rot_a, b, rot_b) for a, rot_a in keys]
-        first = np.concatenate([[0], np.cumsum([len(n.edges) for n in nfps])]).astype(np.int64)
-        hit = (np.vstack([n.edges for n in nfps]), first, np.array([n.box for n in nfps]))
-        self._packed[key] = hit
+        _, edges, first, boxes, _ = self._turn(list(keys), b, rot_b)
+        hit = self._packed[key] = (edges, first, boxes)
         if len(self._packed) > PACKED_NFPS:
             self._packed.popitem(last=False)
         return hit
@@ -170,6 +181,11 @@ class NFPCache:
         lo, hi = boxes[:, :2] - box[2:] - grow, boxes[:, 2:] - box[:2] + grow
         return (lo < window[2:]).all(axis=1) & (hi > window[:2]).all(axis=1)
 
-    def placed(self, a: int, rot_a: float, pos_a: np.ndarray, b: int, rot_b: float) -> list[Ring]:
-        """NFP of item a placed at (rot_a, pos_a) for item b moving at rotation rot_b."""
-        return [r + pos_a for r in self.oriented(a, rot_a, b, rot_b).rings]
+    def placed(self, items: np.ndarray, rotations: np.ndarray, positions: np.ndarray, b: int,
+               rot_b: float) -> list[Ring]:
+        """The rings of the NFPs of copies of `items` placed at `rotations` and `positions` for item
+        b moving at rotation rot_b (the copies' rings in order)."""
+        if not len(items):
+            return []
+        pts, _, first, _, stored = self._turn(list(zip(items.tolist(), rotations.tolist())), b, rot_b, positions)
+        return [pts[start + i:start + j] for start, n in zip(first.tolist(), stored) for i, j in n.spans]

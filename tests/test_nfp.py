@@ -245,3 +245,27 @@ def test_the_cache_turns_one_stored_nfp_into_every_pose_of_a_pair(n, m, seed, ro
         assert np.allclose(got.box, want.bounds, atol=1e-6 * inst.length_scale)
         ends = np.vstack([np.roll(r, -1, axis=0) for r in got.rings])
         assert np.array_equal(got.edges, np.hstack([np.vstack(got.rings), ends]))
+@settings(max_examples=20, deadline=None)
+@given(st.integers(0, 10**6), st.lists(st.tuples(st.integers(0, 2), st.floats(-360, 360)), min_size=1, max_size=6),
+       st.integers(0, 2), st.floats(-360, 360))
+def test_the_cache_turns_the_nfps_against_many_copies_as_each_alone(seed, fixed, b, rot_b):
+    # `placed` and `packed` turn every fixed copy's NFP in one kernel call; each copy's rings,
+    # edges and box must be those of its own NFP (`oriented`), moved to the copy's position
+    from hybridnest.instance import instance_from_dict
+    from hybridnest.nfp_cache import NFPCache
+
+    inst = instance_from_dict({"name": "three", "items": [
+        {"id": str(k), "outline": star(5 + 7 * k, seed + k).tolist()} for k in range(3)]})
+    cache = NFPCache(inst)
+    items, rotations = np.array([a for a, _ in fixed]), np.array([r for _, r in fixed])
+    positions = np.random.default_rng(seed).uniform(-50, 50, (len(fixed), 2))
+    alone = [cache.oriented(a, r, b, rot_b) for a, r in fixed]
+    want = [ring + p for nfp, p in zip(alone, positions) for ring in nfp.rings]
+    got = cache.placed(items, rotations, positions, b, rot_b)
+    assert len(got) == len(want) and all(np.array_equal(g, w) for g, w in zip(got, want))
+    edges, first, boxes = cache.packed(tuple(fixed), b, rot_b)
+    assert np.array_equal(edges, np.vstack([nfp.edges for nfp in alone]))
+    assert np.array_equal(first, np.cumsum([0] + [len(nfp.edges) for nfp in alone]))
+    assert np.array_equal(boxes, np.array([nfp.box for nfp in alone]))
+
+

@@ -30,7 +30,7 @@ def test_depth_is_the_distance_to_the_no_fit_polygon_from_inside(na, nb, seed):
     inst = load_instance({"items": [{"outline": a.tolist()}, {"outline": b.tolist()}]})
     cache = NFPCache(inst)
     ov = Overlaps(inst, cache, Layout(np.zeros(2), np.zeros((2, 2))))
-    nfp = cache.placed(0, 0.0, np.zeros(2), 1, 0.0)
+    nfp = cache.placed(np.array([0]), np.zeros(1), np.zeros((1, 2)), 1, 0.0)
     region = shapely.union_all([shapely.Polygon(r) for r in nfp if shapely.Polygon(r).exterior.is_ccw])
     region = region.difference(shapely.union_all([shapely.Polygon(r) for r in nfp if not shapely.Polygon(r).exterior.is_ccw]))
     pts = np.random.default_rng(seed).uniform(-25, 25, (200, 2))
