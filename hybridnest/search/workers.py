@@ -13,6 +13,7 @@ from __future__ import annotations
 import fcntl
 import importlib.util
 import multiprocessing
+import multiprocessing.connection
 import os
 import pickle
 import signal
@@ -32,6 +33,7 @@ from .config import SearchConfig
 from .driver import Hooks, WorkerResult, run_worker
 
 STOP_POLL_S = 0.2
+WATCH_S = 0.25   # how often the parent reports progress and passes a stop on, while it waits
 FINISH_RESERVE_S = 0.3   # of the budget, kept for the parent: collect the results, write, exit
 HANDOUT_S_PER_VERTEX = 5e-6   # what a hand-out takes before one is timed, per vertex of the copies (the turn,
                               # the verification, the files): 0.7 s on 120,000 (benchmarks/README.md, "Dense outlines")
@@ -212,7 +214,7 @@ def _run_workers(args: list[tuple], on_progress, stop: threading.Event, shared: 
     workers = len(args)
     if workers == 1:
         done = threading.Event()
-        ticker = threading.Thread(target=_watch, args=(shared, stop, on_progress, done.is_set), daemon=True)
+        ticker = threading.Thread(target=_watch, args=(shared, stop, on_progress, done.wait), daemon=True)
         ticker.start()
         try:
             return [worker_main(*args[0], stop=stop)]
@@ -234,7 +236,12 @@ def _run_workers(args: list[tuple], on_progress, stop: threading.Event, shared: 
 
     t = threading.Thread(target=go, daemon=True)
     t.start()
-    _watch(shared, stop, on_progress, lambda: not t.is_alive())
+
+    def joined(timeout: float) -> bool:
+        t.join(timeout)
+        return not t.is_alive()
+
+    _watch(shared, stop, on_progress, joined)
     if failure:
         raise failure[0]
     return results
@@ -252,7 +259,14 @@ def _run_forked(args: list[tuple], on_progress, stop: threading.Event, shared: S
         writer.close()
         readers.append(reader)
         processes.append(process)
-    _watch(shared, stop, on_progress, lambda: all(r.poll() for r in readers))   # a result, or a worker's end
+    pending = list(readers)
+
+    def sent(timeout: float) -> bool:   # a result, or a worker's end, from every worker
+        for reader in multiprocessing.connection.wait(pending, timeout):
+            pending.remove(reader)
+        return not pending
+
+    _watch(shared, stop, on_progress, sent)
     results = []
     for reader, process in zip(readers, processes):
         try:
@@ -288,10 +302,12 @@ def can_fork() -> bool:
             and threading.active_count() == 1 and "torch" not in sys.modules)
 
 
-def _watch(shared: Shared, stop: threading.Event, on_progress, finished: Callable[[], bool]) -> None:
-    while not finished():
-        time.sleep(0.25)
+def _watch(shared: Shared, stop: threading.Event, on_progress, done: Callable[[float], bool]) -> None:
+    """Until `done(timeout)` (which waits up to `timeout` seconds and says whether the workers
+    have finished; it returns as soon as they have), every WATCH_S: turn `stop` into the stop
+    file and report progress."""
+    while not done(WATCH_S):
         if stop.is_set() and not shared.stop_file.exists():
             shared.stop_file.touch()
-        if on_progress is not None and not finished():
+        if on_progress is not None:
             on_progress(*progress_of(shared))
