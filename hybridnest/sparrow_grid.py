@@ -9,7 +9,9 @@ within one coarse step around the best. Runs go CORES at a time (one process and
 run's wall time counts against the budget, which includes Python's overhead. Sparrow takes whole seconds and
 each run ends RUN_OVERHEAD_S past them, so a sweep keeps only the rounds of runs that fit its share and
 spreads the whole seconds that fit over them (`plan`): the full grid at 1 s a run took 12.4 s at a 10 s
-budget (median over P8), past the budget Sparrow is measured at.
+budget (median over P8), past the budget Sparrow is measured at. On large kits a run overruns by more
+(verifying 228 copies, Sparrow's own set-up), so the fine sweep plans with the coarse sweep's measured
+overrun: at 60 s the wide kits took 64-66 s before.
 
     python -m hybridnest.sparrow_grid INSTANCE --budget 60s [--cores 2] [--seed 0] [--out FILE.json]
 
@@ -41,13 +43,13 @@ MIN_RUN_S = 1   # spyrrow takes whole seconds
 RUN_OVERHEAD_S = 0.5   # a run's wall time past its seconds (measured on p8_00: 1 s -> 1.40 s, 2 -> 2.56, 4 -> 4.34)
 
 
-def plan(heights: int, cores: int, share_s: float) -> list[int]:
+def plan(heights: int, cores: int, share_s: float, overhead_s: float = RUN_OVERHEAD_S) -> list[int]:
     """Seconds for each run of a sweep of `heights` runs, `cores` at a time, within `share_s` (a
-    run takes its seconds plus RUN_OVERHEAD_S): as many rounds of at least MIN_RUN_S as fit (at
-    least one), the whole seconds that fit spread over them (one round's runs take the same, and
-    rounds differ by at most one); runs of the rounds that do not fit are left out."""
-    rounds = min(math.ceil(heights / cores), max(1, int(share_s // (MIN_RUN_S + RUN_OVERHEAD_S))))
-    total = max(rounds * MIN_RUN_S, int(share_s - rounds * RUN_OVERHEAD_S))
+    round of runs takes its seconds plus `overhead_s`): as many rounds of at least MIN_RUN_S as
+    fit (at least one), the whole seconds that fit spread over them (one round's runs take the
+    same, and rounds differ by at most one); runs of the rounds that do not fit are left out."""
+    rounds = min(math.ceil(heights / cores), max(1, int(share_s // (MIN_RUN_S + overhead_s))))
+    total = max(rounds * MIN_RUN_S, int(share_s - rounds * overhead_s))
     per_round = [total // rounds + (r < total % rounds) for r in range(rounds)]
     return [per_round[k // cores] for k in range(min(heights, rounds * cores))]
 
@@ -127,10 +129,13 @@ def grid_search(inst: Instance, budget_s: float, cores: int, seed: int) -> tuple
     runs = [0]
     history: list[list[float]] = []   # [seconds since the start, occupancy] at each new best
 
-    def sweep(lo_h: float, hi_h: float, heights: int, share_s: float) -> tuple[np.ndarray, np.ndarray]:
+    def sweep(lo_h: float, hi_h: float, heights: int, share_s: float,
+              overhead_s: float = RUN_OVERHEAD_S) -> tuple[np.ndarray, np.ndarray, float]:
         """Sparrow at up to `heights` heights evenly from lo_h to hi_h within `share_s` (`plan`);
-        returns the heights run and the occupancy at each (0: none found)."""
-        seconds = plan(heights, cores, share_s)
+        returns the heights run, the occupancy at each (0: none found) and the rounds' wall time
+        past their seconds, per round."""
+        started = time.perf_counter()
+        seconds = plan(heights, cores, share_s, overhead_s)
         n = len(seconds)
         grid = np.linspace(lo_h, hi_h, n)
         occ = np.zeros(n)
@@ -146,14 +151,16 @@ def grid_search(inst: Instance, budget_s: float, cores: int, seed: int) -> tuple
                 if sol.occupancy > best[1] and not sol.problems():
                     best[0], best[1] = sol, sol.occupancy
                     history.append([round(time.perf_counter() - t0, 3), round(sol.occupancy, 6)])
-        return grid, occ
+        rounds = seconds[::cores]
+        return grid, occ, (time.perf_counter() - started - sum(rounds)) / len(rounds)
 
-    coarse, occ = sweep(lo, hi, COARSE_HEIGHTS, COARSE_SHARE * budget_s)
+    coarse, occ, overhead_s = sweep(lo, hi, COARSE_HEIGHTS, COARSE_SHARE * budget_s)
     h_star = coarse[int(np.argmax(occ))]
     step = (hi - lo) / max(len(coarse) - 1, 1)
     left = budget_s - (time.perf_counter() - t0)
-    if left >= MIN_RUN_S + RUN_OVERHEAD_S:
-        sweep(max(lo, h_star - step), h_star + step, FINE_HEIGHTS, left)
+    overhead_s = max(RUN_OVERHEAD_S, overhead_s)   # a large kit's runs overrun more: the fine sweep plans with what the coarse one took
+    if left >= MIN_RUN_S + overhead_s:
+        sweep(max(lo, h_star - step), h_star + step, FINE_HEIGHTS, left, overhead_s)
     wall = time.perf_counter() - t0
     if best[0] is None:
         raise RuntimeError("Sparrow found no layout at any height")
