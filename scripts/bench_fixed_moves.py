@@ -31,7 +31,7 @@ t0 = time.perf_counter()
 res = run_worker(inst, int(sys.argv[3]), 0, None, int(sys.argv[2]), SearchConfig())
 seconds = time.perf_counter() - t0
 digest = hashlib.sha1(res.layout.translation.tobytes() + res.layout.rotation.tobytes()).hexdigest()
-print(json.dumps({"s": seconds, "occupancy": res.occupancy, "layout": digest, "nfps": res.nfps}))
+print(json.dumps({"s": seconds, "occupancy": res.occupancy, "layout": digest}))
 """
 
 

@@ -245,6 +245,8 @@ def test_the_cache_turns_one_stored_nfp_into_every_pose_of_a_pair(n, m, seed, ro
         assert np.allclose(got.box, want.bounds, atol=1e-6 * inst.length_scale)
         ends = np.vstack([np.roll(r, -1, axis=0) for r in got.rings])
         assert np.array_equal(got.edges, np.hstack([np.vstack(got.rings), ends]))
+
+
 @settings(max_examples=20, deadline=None)
 @given(st.integers(0, 10**6), st.lists(st.tuples(st.integers(0, 2), st.floats(-360, 360)), min_size=1, max_size=6),
        st.integers(0, 2), st.floats(-360, 360))
@@ -267,5 +269,3 @@ def test_the_cache_turns_the_nfps_against_many_copies_as_each_alone(seed, fixed,
     assert np.array_equal(edges, np.vstack([nfp.edges for nfp in alone]))
     assert np.array_equal(first, np.cumsum([0] + [len(nfp.edges) for nfp in alone]))
     assert np.array_equal(boxes, np.array([nfp.box for nfp in alone]))
-
-
