@@ -240,23 +240,28 @@ def test_workers_fork_only_where_it_is_safe(small_kit):
 
 @pytest.mark.skipif(not sys.platform.startswith("linux"), reason="forks")
 def test_a_forked_workers_error_reaches_the_caller(tmp_path):
-    """As the worker raised it (an input error found by a worker stays an exit-2 error), and a
-    worker that dies says so."""
+    """As the worker raised it (an input error found by a worker stays an exit-2 error); a worker
+    that dies, or raises what does not pickle, says so."""
     code = ("import os, threading\n"
             "from pathlib import Path\n"
             "from hybridnest.errors import InputError\n"
             "from hybridnest.search import workers\n"
             "def boom(*args):\n"
             "    raise InputError('kit: no layout')\n"
+            "def unpicklable(*args):\n"
+            "    raise ValueError(lambda: 0)\n"
             f"shared = workers.Shared(Path({str(tmp_path)!r}), None, False)\n"
-            "for target, expected in ((boom, InputError), (lambda *a: os._exit(3), RuntimeError)):\n"
+            "for target, expected in ((boom, InputError), (lambda *a: os._exit(3), RuntimeError),\n"
+            "                         (unpicklable, RuntimeError)):\n"
             "    workers.worker_main = target\n"
             "    try:\n"
             "        workers._run_forked([()] * 2, None, threading.Event(), shared)\n"
             "    except expected as e:\n"
             "        print(type(e).__name__, e)\n")
-    assert run_python(code, timeout=60).stdout.splitlines() == [
-        "InputError kit: no layout", "RuntimeError internal error: a search worker died (exit code 3)"]
+    raised, died, unsent = run_python(code, timeout=60).stdout.splitlines()
+    assert raised == "InputError kit: no layout"
+    assert died == "RuntimeError internal error: a search worker died (exit code 3)"
+    assert unsent.startswith("RuntimeError internal error: a search worker could not send ValueError: <function")
 
 
 @pytest.mark.skipif(not sys.platform.startswith("linux"), reason="reads /proc")

@@ -290,6 +290,9 @@ def _forked_worker(writer, args: tuple) -> None:
         writer.send(result)
     except OSError:   # the parent is gone
         pass
+    except Exception as e:   # a result or an exception that does not pickle: say what it was
+        what = f"{type(result).__name__}: {result}" if isinstance(result, BaseException) else "its result"
+        writer.send(RuntimeError(f"internal error: a search worker could not send {what} ({e})"))
 
 
 def can_fork() -> bool:
