@@ -12,9 +12,10 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
+import numba
 import numpy as np
 
-from .geometry import Ring, box_minus_region, region, region_rings, resample_ring
+from .geometry import Ring, box_minus_region, packed_rings, region, region_rings, resample_ring, successors
 from .instance import Instance
 from .layout import Layout, copy_boxes, rotated_box
 from .nfp_cache import NFPCache
@@ -66,17 +67,31 @@ class Placement:
 
 def _candidates(rings: list[Ring], box: np.ndarray, others: np.ndarray) -> np.ndarray:
     """Boundary vertices plus the points where the moving box lines up with the others' box."""
-    starts = np.vstack(rings)
-    ends = np.vstack([np.roll(r, -1, axis=0) for r in rings])
-    d = ends - starts
-    extra = []
-    for axis, (lo, hi) in enumerate(((0, 2), (1, 3))):
-        with np.errstate(divide="ignore", invalid="ignore"):
-            for target in (others[lo] - box[lo], others[hi] - box[hi]):
-                s = (target - starts[:, axis]) / d[:, axis]
-                ok = (s > 0) & (s < 1)
-                extra.append(starts[ok] + s[ok, None] * d[ok])
-    return np.vstack([starts, *extra])
+    pts, starts = packed_rings(rings)
+    return _lined_up(pts, successors(starts), others - box)
+
+
+@numba.njit(cache=True)
+def _lined_up(pts, nxt, gaps):
+    """`_candidates` in one kernel: the vertices `pts` (each edge from a vertex to its `nxt`),
+    then, axis by axis, low side then high, the inner points of edges where the moving box's
+    side meets the others' (its reference point moved by that side's entry of `gaps`)."""
+    n = pts.shape[0]
+    out = np.empty((5 * n, 2))
+    out[:n] = pts
+    m = n
+    for axis in range(2):
+        for side in (axis, axis + 2):
+            for i in range(n):
+                d = pts[nxt[i], axis] - pts[i, axis]
+                if d == 0.0:
+                    continue
+                s = (gaps[side] - pts[i, axis]) / d
+                if 0.0 < s < 1.0:
+                    out[m, 0] = pts[i, 0] + s * (pts[nxt[i], 0] - pts[i, 0])
+                    out[m, 1] = pts[i, 1] + s * (pts[nxt[i], 1] - pts[i, 1])
+                    m += 1
+    return out[:m]
 
 
 def evaluate(inst: Instance, points: np.ndarray, box: np.ndarray, others: np.ndarray | None,

@@ -7,6 +7,7 @@ counter-clockwise and holes clockwise (the orientation the positive fill rule ex
 from __future__ import annotations
 
 import math
+from itertools import accumulate
 
 import numba
 import numpy as np
@@ -47,8 +48,16 @@ def packed_rings(rings: list[Ring]) -> tuple[np.ndarray, np.ndarray]:
     """Rings as one contiguous array and their starts (ring r: pts[starts[r]:starts[r + 1]]),
     the form the numba kernels take."""
     pts = rings[0] if len(rings) == 1 else np.vstack(rings)
-    starts = np.cumsum([0] + [len(r) for r in rings]).astype(np.int64)
+    starts = np.fromiter(accumulate(map(len, rings), initial=0), np.int64, len(rings) + 1)
     return np.ascontiguousarray(pts, dtype=np.float64), starts
+
+
+def successors(starts: np.ndarray) -> np.ndarray:
+    """Each vertex's next one along its ring, for rings packed as `packed_rings` packs them
+    (`starts` its starts): a ring's last vertex closes onto its first."""
+    nxt = np.arange(1, starts[-1] + 1)
+    nxt[starts[1:] - 1] = starts[:-1]
+    return nxt
 
 
 def convex_hull(points: np.ndarray) -> np.ndarray:

@@ -53,7 +53,9 @@ def rotated_box(inst: Instance, k: int, rotation: float) -> np.ndarray:
 def copy_boxes(inst: Instance, layout: Layout) -> np.ndarray:
     """(n, 4) boxes [xmin, ymin, xmax, ymax] of the placed outlines."""
     boxes = np.array([rotated_box(inst, k, float(r)) for k, r in zip(inst.copies, layout.rotation)])
-    return boxes + np.tile(layout.translation, 2)
+    boxes[:, :2] += layout.translation
+    boxes[:, 2:] += layout.translation
+    return boxes
 
 
 def bounding_box(inst: Instance, layout: Layout) -> np.ndarray:

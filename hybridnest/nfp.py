@@ -295,7 +295,7 @@ def _sum_rings(a: Shape, b: Shape) -> list[Ring] | None:
     # Brunn-Minkowski: |A ⊕ −B| >= (sqrt|A| + sqrt|B|)^2. A float arrangement that missed a
     # crossing can pass the Euler check with its unbounded face leaking inside (an outline
     # traced there and back, of almost no area: trousers' pieces 0 and 16)
-    least = (math.sqrt(sum(signed_area(r) for r in a.rings)) + math.sqrt(signed_area(b.rings[0]))) ** 2
+    least = (math.sqrt(sum(a.areas)) + math.sqrt(b.areas[0])) ** 2
     if -area[outer] < least * (1 - 1e-6):
         return None
     rings = [pts[starts[outer]:starts[outer + 1]][::-1]]
@@ -323,14 +323,23 @@ def _pockets(pts, starts, area, against, least, a_pts, a_starts, b):
 class Shape:
     """A collision shape prepared for no-fit polygons: its rings (outline CCW, holes CW); the
     convex pieces of its filled outline (degenerate fallback) and its slabs are made on first
-    need and follow the shape through `rotated`."""
+    need and follow the shape through `rotated`, as its rings' signed areas do (read by every
+    no-fit polygon: numpy's rolls and dots took a tenth of a P8 worker's time)."""
 
-    __slots__ = ("rings", "_pieces", "_slabs")
+    __slots__ = ("rings", "_pieces", "_slabs", "_areas")
 
-    def __init__(self, rings: list[Ring], slabs: list[Ring] | None = None):
+    def __init__(self, rings: list[Ring], slabs: list[Ring] | None = None, areas: list[float] | None = None):
         self.rings = [np.ascontiguousarray(r, dtype=np.float64) for r in rings]
         self._pieces: list[Ring] | None = None
         self._slabs = slabs
+        self._areas = areas
+
+    @property
+    def areas(self) -> list[float]:
+        """The rings' signed areas (outline positive, holes negative), as at first need."""
+        if self._areas is None:
+            self._areas = [signed_area(r) for r in self.rings]
+        return self._areas
 
     @property
     def has_holes(self) -> bool:
@@ -353,7 +362,7 @@ class Shape:
 
     def rotated(self, degrees: float) -> "Shape":
         slabs = None if self._slabs is None else [rotate(s, degrees) for s in self._slabs]
-        return Shape([rotate(r, degrees) for r in self.rings], slabs)
+        return Shape([rotate(r, degrees) for r in self.rings], slabs, self.areas)
 
 
 def _cut_into_slabs(outline: Ring, count: int, scale: float) -> list[Ring]:

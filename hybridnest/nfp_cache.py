@@ -19,7 +19,7 @@ import shapely
 
 from .constants import (CLIPPER_RANGE, COLLISION_MARGIN, CROSSING_SAMPLES, DENSE_DEVIATION, DENSE_INFLATION,
                         DENSE_OUTLINE, NFP_CROSSINGS, PACKED_NFPS)
-from .geometry import Ring, diameter, offset_polygon, packed_rings, signed_area
+from .geometry import Ring, diameter, offset_polygon, packed_rings, signed_area, successors
 from .instance import Instance
 from .nfp import Shape, convolution_crossings, no_fit_polygon
 from .simplify import inflated
@@ -121,9 +121,8 @@ class NFPCache:
         if hit is None:
             t0 = time.perf_counter()
             pts, starts = packed_rings(no_fit_polygon(self.shapes[a], self.shapes[b].rotated(key[2]), self.scale))
-            nxt = np.arange(1, len(pts) + 1)
-            nxt[starts[1:] - 1] = starts[:-1]   # each ring's last vertex closes onto its first
-            hit = self._store[key] = _StoredNFP(pts, list(zip(starts[:-1].tolist(), starts[1:].tolist())), nxt)
+            hit = self._store[key] = _StoredNFP(pts, list(zip(starts[:-1].tolist(), starts[1:].tolist())),
+                                                successors(starts))
             self.computed += 1
             self.compute_s += time.perf_counter() - t0
         return hit
