@@ -14,7 +14,7 @@ from hybridnest.verify import layout_problems
 from hybridnest.search.config import SearchConfig
 from hybridnest.layout import bounding_box, layout_cost
 from hybridnest.construct import construct
-from hybridnest.forbidden import best_placement
+from hybridnest.forbidden import _candidates, best_placement
 from hybridnest.layout import Layout, copy_boxes
 from hybridnest.verify import placement_problem
 from hybridnest.search.elite_buffer import EliteBuffer
@@ -331,3 +331,22 @@ def test_windowed_moves_place_within_their_window_and_match_the_exact_move_when_
             layout, cost = step
             assert layout_problems(inst, layout) == []
             assert abs(cost - layout_cost(inst, layout)) <= 1e-9 * cost
+
+
+@settings(max_examples=40, deadline=None)
+@given(st.lists(st.integers(3, 12), min_size=1, max_size=4), st.integers(0, 10**6))
+def test_placement_candidates_are_the_vertices_and_where_the_boxes_line_up(sizes, seed):
+    """best_placement's candidates on the rings' edges: every vertex, then (x low, x high, y low,
+    y high, each ring's edges in order) the inner points where the moving box's side lines up
+    with the others' box, as a plain loop over the edges finds them."""
+    rng = np.random.default_rng(seed)
+    rings = [np.round(rng.random((n, 2)) * 20, 1) for n in sizes]   # repeated coordinates: edges along an axis
+    box, others = np.array([-2.0, -1.0, 3.0, 2.5]), np.round(rng.random(4) * 20, 1)
+    expected = [p for r in rings for p in r]
+    for axis, side in ((0, 0), (0, 2), (1, 1), (1, 3)):
+        target = others[side] - box[side]
+        for r in rings:
+            for a, b in zip(r, np.roll(r, -1, axis=0)):
+                if b[axis] != a[axis] and 0 < (s := (target - a[axis]) / (b[axis] - a[axis])) < 1:
+                    expected.append(a + s * (b - a))
+    assert np.array_equal(_candidates(rings, box, others), np.array(expected))
