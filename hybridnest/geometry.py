@@ -48,8 +48,13 @@ def packed_rings(rings: list[Ring]) -> tuple[np.ndarray, np.ndarray]:
     """Rings as one contiguous array and their starts (ring r: pts[starts[r]:starts[r + 1]]),
     the form the numba kernels take."""
     pts = rings[0] if len(rings) == 1 else np.vstack(rings)
-    starts = np.fromiter(accumulate(map(len, rings), initial=0), np.int64, len(rings) + 1)
-    return np.ascontiguousarray(pts, dtype=np.float64), starts
+    return np.ascontiguousarray(pts, dtype=np.float64), offsets([len(r) for r in rings])
+
+
+def offsets(lengths: list[int]) -> np.ndarray:
+    """The starts of consecutive blocks of these lengths, and their end: [0, l0, l0 + l1, ...]
+    (np.cumsum of a Python list costs more than the list on the moves' hot path)."""
+    return np.fromiter(accumulate(lengths, initial=0), np.int64, len(lengths) + 1)
 
 
 def successors(starts: np.ndarray) -> np.ndarray:

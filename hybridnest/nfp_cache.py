@@ -19,7 +19,7 @@ import shapely
 
 from .constants import (CLIPPER_RANGE, COLLISION_MARGIN, CROSSING_SAMPLES, DENSE_DEVIATION, DENSE_INFLATION,
                         DENSE_OUTLINE, NFP_CROSSINGS, PACKED_NFPS)
-from .geometry import Ring, diameter, offset_polygon, packed_rings, signed_area, successors
+from .geometry import Ring, diameter, offset_polygon, offsets, packed_rings, signed_area, successors
 from .instance import Instance
 from .nfp import Shape, convolution_crossings, no_fit_polygon
 from .simplify import inflated
@@ -143,8 +143,7 @@ class NFPCache:
                 stored.append(self._canonical(b, a, rot_a - rot_b))
                 turn.append(rot_b)
                 sign.append(-1.0)
-        first = np.zeros(len(stored) + 1, dtype=np.int64)
-        np.cumsum([len(n.pts) for n in stored], out=first[1:])
+        first = offsets([len(n.pts) for n in stored])
         pts, edges, boxes = _turned(np.concatenate([n.pts for n in stored]), np.concatenate([n.nxt for n in stored]),
                                     first, np.radians(turn), np.array(sign),
                                     np.zeros((len(stored), 2)) if shift is None else shift)
