@@ -142,3 +142,24 @@ def test_worker_profile_covers_the_worker():
     rows = [line.split() for line in p.stdout.splitlines()[2:]]
     assert len(rows) == 8 and rows[0][3] == "run_worker" and float(rows[0][0].rstrip("%")) >= 90
     assert all(0 <= float(r[1].rstrip("%")) <= float(r[0].rstrip("%")) <= 101 for r in rows)
+
+
+@pytest.mark.skipif(importlib.util.find_spec("spyrrow") is None, reason="needs the [baseline] extra")
+def test_sparrow_at_the_height_of_hybridnests_layouts(tmp_path):
+    # a bench CSV's hybridnest row in, the same row and Sparrow's two runs out, verified
+    ours = tmp_path / "r.csv"
+    p = run_cli("bench", str(EXAMPLES / "pcb4.json"), "--budget", "2s", "--seeds", "1", "--solvers", "hybridnest",
+                "--out", str(ours), cwd=tmp_path)
+    assert p.returncode == 0, p.stderr
+    out = tmp_path / "s.csv"
+    script = Path(__file__).resolve().parent.parent / "scripts" / "sparrow_at_height.py"
+    p = subprocess.run([sys.executable, str(script), str(ours), "--budget", "1s", "--cores", "1",
+                        "--kits", str(EXAMPLES.parent), "--out", str(out)], capture_output=True, text=True)
+    assert p.returncode == 0, p.stderr
+    rows = list(csv.DictReader(out.open()))
+    assert [r["solver"] for r in rows] == ["hybridnest", "sparrow-at-height", "sparrow-at-width"]
+    here = {r["solver"]: r for r in rows}
+    assert all(r["valid"] == "1" and 0.3 < float(r["occupancy"]) < 1 for r in rows), rows
+    # each Sparrow run within the strip it was given
+    assert float(here["sparrow-at-height"]["height"]) <= float(here["hybridnest"]["height"]) * (1 + 1e-5)
+    assert float(here["sparrow-at-width"]["height"]) <= float(here["hybridnest"]["width"]) * (1 + 1e-5)

@@ -264,6 +264,25 @@ def test_a_forked_workers_error_reaches_the_caller(tmp_path):
     assert unsent.startswith("RuntimeError internal error: a search worker could not send ValueError: <function")
 
 
+def test_a_forked_worker_whose_parent_is_gone_ends_quietly(monkeypatch):
+    # its result does not pickle, and the parent is gone before the error that says so is sent
+    from hybridnest.search import workers
+
+    class GoneParent:
+        sent = 0
+
+        def send(self, obj):
+            self.sent += 1
+            if self.sent == 1:
+                raise TypeError("cannot pickle 'generator' object")
+            raise BrokenPipeError(32, "Broken pipe")
+
+    monkeypatch.setattr(workers, "worker_main", lambda *args: (x for x in ()))
+    writer = GoneParent()
+    workers._forked_worker(writer, ())
+    assert writer.sent == 2
+
+
 @pytest.mark.skipif(not sys.platform.startswith("linux"), reason="reads /proc")
 def test_workers_stop_when_the_parent_dies(small_kit, tmp_path):
     out = tmp_path / "anytime.json"

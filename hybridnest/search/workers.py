@@ -19,7 +19,7 @@ import pickle
 import signal
 import sys
 import threading
-from contextlib import ExitStack
+from contextlib import ExitStack, suppress
 import time
 from dataclasses import dataclass
 from pathlib import Path
@@ -292,7 +292,8 @@ def _forked_worker(writer, args: tuple) -> None:
         pass
     except Exception as e:   # a result or an exception that does not pickle: say what it was
         what = f"{type(result).__name__}: {result}" if isinstance(result, BaseException) else "its result"
-        writer.send(RuntimeError(f"internal error: a search worker could not send {what} ({e})"))
+        with suppress(OSError):   # unless the parent is gone meanwhile
+            writer.send(RuntimeError(f"internal error: a search worker could not send {what} ({e})"))
 
 
 def can_fork() -> bool:
