@@ -10,7 +10,7 @@ Writes a CSV in `hybridnest bench`'s columns: the hybridnest rows read, then Spa
 tables one against the other.
 
     python scripts/sparrow_at_height.py benchmarks/results/RUN.csv --budget 60s --cores 2 \
-        --out benchmarks/results/RUN_sparrow_at_height.csv [--resume] [--kits DIR...]
+        --out benchmarks/results/RUN_sparrow_at_height.csv [--resume] [--kits DIR...] [--tiers p8] [--sides height]
     python scripts/prior_ablation.py benchmarks/results/RUN_sparrow_at_height.csv --reference sparrow-at-height
 """
 
@@ -50,9 +50,12 @@ def main() -> None:
     ap.add_argument("--kits", nargs="*", type=Path, default=[ROOT / "benchmarks"],
                     help="folders holding TIER/KIT.json (default: benchmarks/)")
     ap.add_argument("--tiers", default=None, help="only these tiers, comma-separated (default: every one)")
+    ap.add_argument("--sides", default="height,width", help="which of the layout's sides to give Sparrow")
     ap.add_argument("--out", type=Path, required=True)
     ap.add_argument("--resume", action="store_true", help="keep the rows --out already has")
     args = ap.parse_args()
+    if not set(args.sides.split(",")) <= {"height", "width"}:
+        raise SystemExit("sparrow_at_height: error: --sides: height, width or both")
     budget = int(parse_budget(args.budget))
     commit = git_commit()
     with open(args.results, newline="") as f:
@@ -72,7 +75,8 @@ def main() -> None:
             out.writerows(rows)
         for row in rows:
             inst = load_instance(str(kit_path(row, args.kits)))
-            for solver, side in (("sparrow-at-height", "height"), ("sparrow-at-width", "width")):
+            for side in args.sides.split(","):
+                solver = f"sparrow-at-{side}"
                 if (row["tier"], row["kit"], row["seed"], solver) in done:
                     continue
                 t0 = time.perf_counter()
