@@ -24,7 +24,7 @@ from pathlib import Path
 
 ROOT = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(ROOT))
-from hybridnest.bench import git_commit, machine_line  # noqa: E402
+from hybridnest.bench import FIELDS, git_commit, machine_line, read_rows  # noqa: E402
 from hybridnest.budget import parse_budget  # noqa: E402
 from hybridnest.instance import load_instance  # noqa: E402
 from hybridnest.solution import make_solution  # noqa: E402
@@ -54,28 +54,25 @@ def main() -> None:
     ap.add_argument("--out", type=Path, required=True)
     ap.add_argument("--resume", action="store_true", help="keep the rows --out already has")
     args = ap.parse_args()
-    if not set(args.sides.split(",")) <= {"height", "width"}:
+    sides = args.sides.split(",")
+    if not set(sides) <= {"height", "width"}:
         raise SystemExit("sparrow_at_height: error: --sides: height, width or both")
+    tiers = None if args.tiers is None else set(args.tiers.split(","))
     budget = int(parse_budget(args.budget))
     commit = git_commit()
     with open(args.results, newline="") as f:
-        reader = csv.DictReader(f)
-        fields = list(reader.fieldnames)
-        rows = [r for r in reader if r["solver"] == "hybridnest" and r["valid"] == "1"
-                and (args.tiers is None or r["tier"] in args.tiers.split(","))]
-    done = set()
-    if args.resume and args.out.exists():
-        with open(args.out, newline="") as f:
-            done = {(r["tier"], r["kit"], r["seed"], r["solver"]) for r in csv.DictReader(f)}
+        rows = [r for r in csv.DictReader(f) if r["solver"] == "hybridnest" and r["valid"] == "1"
+                and (tiers is None or r["tier"] in tiers)]
+    done = {(r["tier"], r["kit"], r["seed"], r["solver"]) for r in read_rows(args.out)} if args.resume else set()
     new = not args.out.exists() or not args.resume
     with open(args.out, "w" if new else "a", newline="") as f:
-        out = csv.DictWriter(f, fieldnames=fields)
+        out = csv.DictWriter(f, fieldnames=FIELDS)
         if new:
             out.writeheader()
             out.writerows(rows)
         for row in rows:
             inst = load_instance(str(kit_path(row, args.kits)))
-            for side in args.sides.split(","):
+            for side in sides:
                 solver = f"sparrow-at-{side}"
                 if (row["tier"], row["kit"], row["seed"], solver) in done:
                     continue
