@@ -174,7 +174,8 @@ def test_pose_search_kernel_scores_the_pose_it_returns_and_stays_in_the_box():
     random_weights(ov, rng, 3)
     for c in range(len(inst.copies)):
         rot = float(piled.rotation[c])
-        e, t, cols, row = _best_pose(ov, c, rot, box, rng)
+        e, turned, t, cols, row = _best_pose(ov, c, [rot], box, rng)
+        assert turned == rot
         span = _translation_range(inst, c, rot, box)
         assert (t >= span[:2] - 1e-12).all() and (t <= span[2:] + 1e-12).all()
         assert abs(e - row @ ov.weight.row(c, cols)) <= 1e-9 * max(1.0, e)

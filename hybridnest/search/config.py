@@ -40,6 +40,8 @@ class SearchConfig:
     compress_swap: float = 0.0      # compressions that first swap two large copies (lost on P8 at 0.3)
     separator_rotations: int = 1    # a separator's copy move that tries another rotation (ROTATE_SHARE of them, on
                                     # items of many angles: separator.py) tries this many drawn, the least overlap kept
+    pose_rotations: int = 1         # a separator's pose search spreads its samples over the copy's rotation and
+                                    # this many - 1 of the item's cached angles (sparrow draws each sample's)
     strip_rounds: int = 30          # strip mode's separator: rounds without progress per strike (search/strip.py)
     strip_share: float = 0.85       # strip mode's compress_share: the separator is its optimizer, as in sparrow
     quarter_turns: float = 0.75     # freely turning items with this share of their outline along their own
@@ -106,9 +108,9 @@ class SearchConfig:
         if cfg.compress_axis not in ("uniform", "bandit"):
             raise ValueError(f"compress_axis must be 'uniform' or 'bandit', got {cfg.compress_axis!r}")
         if min(cfg.prior_rotations, cfg.prior_copies, cfg.prior_moves, cfg.prior_elites, cfg.prior_slices,
-               cfg.prior_every, cfg.elite_tournament, cfg.separator_rotations, cfg.ruin_draws) < 1:
+               cfg.prior_every, cfg.elite_tournament, cfg.separator_rotations, cfg.pose_rotations, cfg.ruin_draws) < 1:
             raise ValueError("prior_rotations, prior_copies, prior_moves, prior_elites, prior_slices, prior_every, "
-                             "elite_tournament, separator_rotations and ruin_draws must be >= 1")
+                             "elite_tournament, separator_rotations, pose_rotations and ruin_draws must be >= 1")
         if not 0 <= cfg.prior_angles <= 1 or not 0 <= cfg.edge_rotation <= 1 or cfg.edge_count < 1:
             raise ValueError("prior_angles and edge_rotation must be in [0, 1], edge_count >= 1")
         if not 0 <= cfg.reshape_share <= 1 or cfg.reshape_max < 1 or cfg.reshape_slack < 0:

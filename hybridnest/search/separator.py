@@ -216,36 +216,47 @@ def _pair_shape(root_hull, eps_of, c, cols):
 
 @numba.njit(cache=True)
 def _samples(draws, here, extent, lo, hi):
-    """The poses a pose search starts from: `here`, then BOX_SAMPLES uniform in [lo, hi] and the
-    rest with the reference point anywhere in the copy's own box (`extent`) around `here`, from
-    uniform `draws` in [0, 1)^2."""
+    """The poses a pose search starts from, over R rotations: `here[0]` at rotation 0 (the copy's
+    own pose), then draw i at rotation i % R, the first BOX_SAMPLES uniform in the rotation's
+    translations [lo[r], hi[r]] and the rest with the reference point anywhere in the copy's own
+    box (`extent[r]`) around `here[r]`, from uniform `draws` in [0, 1)^2. Returns (translations,
+    rotation indices)."""
+    R = lo.shape[0]
     out = np.empty((draws.shape[0] + 1, 2))
-    out[0] = here
+    turn = np.zeros(draws.shape[0] + 1, dtype=np.int64)
+    out[0] = here[0]
     for i in range(draws.shape[0]):
+        r = i % R
+        turn[i + 1] = r
         for a in range(2):
             if i < BOX_SAMPLES:
-                out[i + 1, a] = lo[a] + draws[i, a] * (hi[a] - lo[a])
+                out[i + 1, a] = lo[r, a] + draws[i, a] * (hi[r, a] - lo[r, a])
             else:
-                out[i + 1, a] = min(max(here[a] + (draws[i, a] - 0.5) * extent[a], lo[a]), hi[a])
-    return out
+                out[i + 1, a] = min(max(here[r, a] + (draws[i, a] - 0.5) * extent[r, a], lo[r, a]), hi[r, a])
+    return out, turn
 
 
 @numba.njit(cache=True)
-def _search_pose(samples, lo, hi, side, edges, first, group, shift, boxes, weight, root_hull, eps_of, c, touching):
-    """sparrow's Algorithm 6 for copy c at one rotation, against every other copy k (its NFP
+def _search_pose(samples, turn, lo, hi, side, edges, first, boxes, group, shift, weight, root_hull, eps_of, c,
+                 touching):
+    """sparrow's Algorithm 6 for copy c over R rotations, against every other copy k (its NFP
     group[k] translated by shift[k], its pair's GLS weight weight[k]; the loss shaped by
-    root_hull and eps_of as `_pair_shape` says): evaluate `samples` (translations), refine
-    the best DESCENTS of them no two closer than DISTINCT x `side` by coordinate descent, and
-    their best once more with finer steps. Returns (weighted overlap, x, y, the pair losses
-    there, 0 against c itself)."""
-    K = group.shape[0]
+    root_hull and eps_of as `_pair_shape` says): evaluate `samples` (translations, sample i at
+    rotation turn[i], inside [lo[r], hi[r]]; rotation r's NFPs are edges[r], first[r], boxes[r],
+    tuples of R packs), refine the best DESCENTS of them no two of one rotation closer than
+    DISTINCT x `side` by coordinate descent at their rotation, and their best once more with
+    finer steps. Returns (weighted overlap, rotation index, x, y, the pair losses there, 0
+    against c itself)."""
+    K, R = group.shape[0], lo.shape[0]
     scale, eps = _pair_shape(root_hull, eps_of, c, np.arange(K))
     weight = weight * scale
-    grid = _grid(lo, hi, group, shift, boxes, c)
+    grids = [_grid(lo[r], hi[r], group, shift, boxes[r], c) for r in range(R)]
     m = samples.shape[0]
     e = np.empty(m)
     for i in range(m):
-        e[i] = _energy(samples[i, 0], samples[i, 1], grid, edges, first, group, shift, boxes, weight, eps, touching, np.inf)
+        r = turn[i]
+        e[i] = _energy(samples[i, 0], samples[i, 1], grids[r], edges[r], first[r], group, shift, boxes[r], weight,
+                       eps, touching, np.inf)
     order = np.argsort(e, kind="mergesort")
     chosen = np.empty(DESCENTS, dtype=np.int64)
     n = 0
@@ -254,7 +265,7 @@ def _search_pose(samples, lo, hi, side, edges, first, group, shift, boxes, weigh
         ok = True
         for j in range(n):
             dx, dy = samples[i, 0] - samples[chosen[j], 0], samples[i, 1] - samples[chosen[j], 1]
-            if dx * dx + dy * dy < apart:
+            if turn[i] == turn[chosen[j]] and dx * dx + dy * dy < apart:
                 ok = False
                 break
         if ok:
@@ -263,23 +274,24 @@ def _search_pose(samples, lo, hi, side, edges, first, group, shift, boxes, weigh
             if n == DESCENTS:
                 break
     (first_step, last_step), (fine_first, fine_last) = REFINE_STEPS
-    bx, by, be = samples[order[0], 0], samples[order[0], 1], e[order[0]]
+    bx, by, be, br = samples[order[0], 0], samples[order[0], 1], e[order[0]], turn[order[0]]
     for j in range(n):
         i = chosen[j]
-        x, y, ej = _descend(samples[i, 0], samples[i, 1], e[i], first_step * side, last_step * side, lo, hi, grid,
-                            edges, first, group, shift, boxes, weight, eps, touching)
+        r = turn[i]
+        x, y, ej = _descend(samples[i, 0], samples[i, 1], e[i], first_step * side, last_step * side, lo[r], hi[r],
+                            grids[r], edges[r], first[r], group, shift, boxes[r], weight, eps, touching)
         if ej < be:
-            bx, by, be = x, y, ej
-    x, y, e_best = _descend(bx, by, be, fine_first * side, fine_last * side, lo, hi, grid,
-                            edges, first, group, shift, boxes, weight, eps, touching)
+            bx, by, be, br = x, y, ej, r
+    x, y, e_best = _descend(bx, by, be, fine_first * side, fine_last * side, lo[br], hi[br], grids[br], edges[br],
+                            first[br], group, shift, boxes[br], weight, eps, touching)
     losses = np.zeros(K)
     for k in range(K):
         if k != c:
             g = group[k]
-            d = _depth(x - shift[k, 0], y - shift[k, 1], edges, first[g], first[g + 1], boxes[g])
+            d = _depth(x - shift[k, 0], y - shift[k, 1], edges[br], first[br][g], first[br][g + 1], boxes[br][g])
             if d > touching:
                 losses[k] = _pair_loss(d, eps[k]) * scale[k]
-    return e_best, x, y, losses
+    return e_best, br, x, y, losses
 
 
 class _Stopped(Exception):
@@ -407,26 +419,30 @@ def _translation_range(inst: Instance, c: int, rot: float, box: np.ndarray) -> n
     return np.concatenate([lo, hi])
 
 
-def _best_pose(ov: Overlaps, c: int, rot: float, box: np.ndarray, rng: np.random.Generator):
-    """(weighted loss, translation, the copies, their pair losses: 0 against c) of the best pose of copy c at
-    rotation `rot` inside `box` (sparrow's Algorithm 6, `_search_pose`): uniform samples in the box and focused
-    ones with the reference point anywhere in the copy's own box around where it is."""
-    span = _translation_range(ov.inst, c, rot, box)
-    if span is None:
+def _best_pose(ov: Overlaps, c: int, rots: list[float], box: np.ndarray, rng: np.random.Generator):
+    """(weighted loss, rotation, translation, the copies, their pair losses: 0 against c) of the best pose of
+    copy c at the rotations `rots` inside `box` (sparrow's Algorithm 6, `_search_pose`; its samples spread
+    over the rotations, as sparrow's draw theirs from the allowed ones): uniform samples in the box and
+    focused ones with the reference point anywhere in the copy's own box around where it is. The first
+    rotation holds the copy's own pose; a rotation at which the copy spans the box is left out (None: all)."""
+    spans = [(r, span) for r in rots if (span := _translation_range(ov.inst, c, r, box)) is not None]
+    if not spans:
         return None
-    lo, hi = span[:2], span[2:]
-    own = rotated_box(ov.inst, int(ov.inst.copies[c]), rot)
-    extent = own[2:] - own[:2]
+    item = int(ov.inst.copies[c])
+    lo = np.array([span[:2] for _, span in spans])
+    hi = np.array([span[2:] for _, span in spans])
+    own = np.array([rotated_box(ov.inst, item, r) for r, _ in spans])
+    extent = own[:, 2:] - own[:, :2]
     here = np.clip(ov.layout.translation[c], lo, hi)
-    draws = rng.random((BOX_SAMPLES + FOCUS_SAMPLES, 2))
     n = len(ov.inst.copies)
     if n < 2:
-        return 0.0, here, np.empty(0, dtype=np.int64), np.empty(0)
-    edges, first, boxes = ov._pack(int(ov.inst.copies[c]), rot)
-    e, x, y, losses = _search_pose(_samples(draws, here, extent, lo, hi), lo, hi, float(extent.min()), edges, first,
-                                   ov.copy_key, ov.layout.translation, boxes, ov.weight.row(c), ov.root_hull,
-                                   ov.eps_of, c, ov.touching)
-    return e, np.array([x, y]), np.arange(n), losses
+        return 0.0, spans[0][0], here[0], np.empty(0, dtype=np.int64), np.empty(0)
+    packs = [ov._pack(item, r) for r, _ in spans]
+    samples, turn = _samples(rng.random((BOX_SAMPLES + FOCUS_SAMPLES, 2)), here, extent, lo, hi)
+    e, r, x, y, losses = _search_pose(samples, turn, lo, hi, float(extent[0].min()), *map(tuple, zip(*packs)),
+                                      ov.copy_key, ov.layout.translation, ov.weight.row(c), ov.root_hull,
+                                      ov.eps_of, c, ov.touching)
+    return e, spans[r][0], np.array([x, y]), np.arange(n), losses
 
 
 def separate(inst: Instance, cache: NFPCache, rotations: RotationProposal, layout: Layout,
@@ -483,15 +499,15 @@ def least_overlap(inst: Instance, cache: NFPCache, rotations: RotationProposal, 
                     continue
                 if should_stop():   # a round of thousands of colliding copies takes seconds
                     return best, best_total, moves
-                rot = float(ov.layout.rotation[c])
-                found = _best_pose(ov, c, rot, box, rng)
-                for other in _other_rotations(rotations, int(inst.copies[c]), rot, rng):
-                    alt = _best_pose(ov, c, other, box, rng)
+                rot, k = float(ov.layout.rotation[c]), int(inst.copies[c])
+                found = _best_pose(ov, c, [rot, *_spread_rotations(rotations, k, rot, rng)], box, rng)
+                for other in _other_rotations(rotations, k, rot, rng):
+                    alt = _best_pose(ov, c, [other], box, rng)
                     if alt is not None and (found is None or alt[0] < found[0]):
-                        found, rot = alt, other
+                        found = alt
                 moves += 1
                 if found is not None:
-                    ov.place(c, rot, *found[1:])
+                    ov.place(c, *found[1:])
             total = ov.total()
             ov.reweigh()
             if total < best_total * (1 - 1e-9):
@@ -504,6 +520,14 @@ def least_overlap(inst: Instance, cache: NFPCache, rotations: RotationProposal, 
         # the next strike starts from the least overlap, weights kept
         ov.restore(best.copy(), best_loss.copy())
     return best, max(best_total, 0.0), moves
+
+
+def _spread_rotations(rotations: RotationProposal, k: int, rot: float, rng: np.random.Generator) -> list[float]:
+    """The cached angles of item k (its used ones, whose NFPs the search has) besides `rot` that a
+    copy move's pose search spreads its samples over: `pose_rotations` - 1 of them, drawn."""
+    others = [a for a in rotations.used[k] if a != rot]
+    want = min(rotations.cfg.pose_rotations - 1, len(others))
+    return [others[i] for i in rng.choice(len(others), want, replace=False)] if want > 0 else []
 
 
 def _other_rotations(rotations: RotationProposal, k: int, rot: float, rng: np.random.Generator) -> list[float]:
