@@ -82,7 +82,8 @@ def main() -> None:
                 wall = time.perf_counter() - t0
                 problems = sol.problems()
                 out.writerow({**row, "solver": solver, "budget_s": budget, "workers": args.cores,
-                              "occupancy": round(sol.occupancy, 6), "width": sol.width, "height": sol.height,
+                              "occupancy": round(sol.occupancy, 6), "width": round(sol.width, 6),
+                              "height": round(sol.height, 6),
                               "wall_s": round(wall, 3), "process_s": "", "valid": int(not problems),
                               "problem": "; ".join(problems)[:200], "commit": commit, "solution": ""})
                 f.flush()

@@ -17,8 +17,9 @@ from hybridnest.verify import layout_problems
 from hybridnest.search.config import SearchConfig
 from hybridnest.search.proposals import RotationProposal
 from hybridnest.search.pair_table import PairTable
-from hybridnest.search.separator import (ROTATE_SHARE, Overlaps, _other_rotations, compress, draw_slice,
-                                         least_overlap, reshape, separate, shrinkable_axes, swap_large)
+from hybridnest.search.separator import (ROTATE_SHARE, Overlaps, _best_pose, _other_rotations, _spread_rotations,
+                                         _translation_range, compress, draw_slice, least_overlap, reshape, separate,
+                                         shrinkable_axes, swap_large)
 
 from conftest import EXAMPLES, star
 
@@ -76,6 +77,19 @@ def test_a_copy_move_tries_separator_rotations_other_rotations_a_share_of_the_ti
     assert abs(np.mean([len(t) > 0 for t in tries]) - ROTATE_SHARE) < 0.03
     assert all(len(t) == len(set(t)) <= 3 and 0.0 not in t for t in tries)
     assert np.mean([len(t) for t in tries if t]) > 2.5
+
+
+def test_a_pose_search_spreads_over_pose_rotations_of_the_items_cached_angles():
+    inst = load_instance(EXAMPLES / "land4.json")
+    rotations = RotationProposal(inst, SearchConfig(pose_rotations=3))
+    rng = np.random.default_rng(0)
+    assert _spread_rotations(rotations, 0, 0.0, rng) == []   # nothing cached yet
+    rotations.used[0] = [0.0, 30.0]
+    assert _spread_rotations(rotations, 0, 0.0, rng) == [30.0]
+    rotations.used[0] = [0.0, 30.0, 60.0, 90.0, 120.0]
+    spreads = [_spread_rotations(rotations, 0, 0.0, rng) for _ in range(200)]
+    assert all(len(s) == len(set(s)) == 2 and 0.0 not in s and set(s) <= {30.0, 60.0, 90.0, 120.0} for s in spreads)
+    assert len({a for s in spreads for a in s}) == 4
 
 
 def test_a_copy_spanning_the_shrunk_box_is_turned_to_fit():
@@ -164,7 +178,6 @@ def random_weights(ov: Overlaps, rng: np.random.Generator, spread: float) -> Non
 
 def test_pose_search_kernel_scores_the_pose_it_returns_and_stays_in_the_box():
     # the numba pose search's weighted loss is the pair losses' weighted sum at its pose
-    from hybridnest.search.separator import _best_pose, _translation_range
 
     inst, cache, rotations, rng, feasible = constructed(EXAMPLES / "pcb8.json", 5)
     box = bounding_box(inst, feasible)
@@ -182,6 +195,28 @@ def test_pose_search_kernel_scores_the_pose_it_returns_and_stays_in_the_box():
         stay = ov.target(c, rot)
         here = ov.losses(stay, piled.translation[c][None], c)[0] @ ov.weight.row(c, stay[-1])
         assert e <= here + 1e-9   # never worse than staying (the current pose is a sample)
+
+
+def test_a_pose_search_over_several_rotations_scores_the_pose_and_rotation_it_returns():
+    inst, cache, rotations, rng, feasible = constructed(EXAMPLES / "land4.json", 5)
+    box = bounding_box(inst, feasible)
+    piled = feasible.copy()
+    piled.translation = feasible.translation * 0.6 + 0.4 * (box[:2] + box[2:]) / 2
+    ov = Overlaps(inst, cache, piled)
+    random_weights(ov, rng, 3)
+    turned_away = 0
+    for c in range(len(inst.copies)):
+        rot = float(piled.rotation[c])
+        rots = [rot, *(float(a) for a in rng.choice(rotations.allowed[inst.copies[c]], 3, replace=False) if a != rot)]
+        e, turned, t, cols, row = _best_pose(ov, c, rots, box, rng)
+        assert turned in rots
+        span = _translation_range(inst, c, turned, box)
+        assert (t >= span[:2] - 1e-12).all() and (t <= span[2:] + 1e-12).all()
+        assert abs(e - row @ ov.weight.row(c, cols)) <= 1e-9 * max(1.0, e)
+        there = ov.target(c, turned)   # the pair losses it reports are those of that rotation's NFPs
+        assert np.allclose(np.delete(row, c), ov.losses(there, t[None], c)[0], rtol=1e-9, atol=1e-12)
+        turned_away += turned != rot
+    assert turned_away > 0
 
 
 def test_pose_grid_reads_every_polygon_that_overlaps_a_pose():

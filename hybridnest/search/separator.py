@@ -524,7 +524,10 @@ def least_overlap(inst: Instance, cache: NFPCache, rotations: RotationProposal, 
 
 def _spread_rotations(rotations: RotationProposal, k: int, rot: float, rng: np.random.Generator) -> list[float]:
     """The cached angles of item k (its used ones, whose NFPs the search has) besides `rot` that a
-    copy move's pose search spreads its samples over: `pose_rotations` - 1 of them, drawn."""
+    copy move's pose search spreads its samples over: `pose_rotations` - 1 of them, drawn; none
+    where the item has at most FEW_ROTATIONS angles (a move searches each of them in full)."""
+    if len(rotations.allowed[k]) <= FEW_ROTATIONS:
+        return []
     others = [a for a in rotations.used[k] if a != rot]
     want = min(rotations.cfg.pose_rotations - 1, len(others))
     return [others[i] for i in rng.choice(len(others), want, replace=False)] if want > 0 else []
