@@ -40,8 +40,9 @@ class SearchConfig:
     compress_swap: float = 0.0      # compressions that first swap two large copies (lost on P8 at 0.3)
     separator_rotations: int = 1    # a separator's copy move that tries another rotation (ROTATE_SHARE of them, on
                                     # items of many angles: separator.py) tries this many drawn, the least overlap kept
-    pose_rotations: int = 1         # a separator's pose search spreads its samples over the copy's rotation and
-                                    # this many - 1 of the item's cached angles (sparrow draws each sample's)
+    pose_rotations: int = 3         # a separator's pose search spreads its samples over the copy's rotation and
+                                    # this many - 1 of the item's cached angles (sparrow draws each sample's
+                                    # angle; 1: the copy's own only, P8 -0.64 pp at 60 s: benchmarks/README.md)
     strip_rounds: int = 30          # strip mode's separator: rounds without progress per strike (search/strip.py)
     strip_share: float = 0.85       # strip mode's compress_share: the separator is its optimizer, as in sparrow
     quarter_turns: float = 0.75     # freely turning items with this share of their outline along their own

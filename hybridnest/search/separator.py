@@ -12,6 +12,9 @@ inside: the shortest translation that separates them, exact, and free with the N
 loss is that depth shaped as sparrow shapes its overlap proxy (LOSS_EPS). The pose search runs
 in numba kernels (`_search_pose`) on NFPs packed once per moving item and rotation, each pose
 reading only the NFPs whose boxes hold it (`_grid`), so its cost follows the copy's neighbourhood.
+Its samples spread over the copy's rotation and a few of the item's cached angles
+(`SearchConfig.pose_rotations`), as sparrow draws each sample's angle from the allowed ones: a
+new angle there would cost its NFPs, a cached one nothing but its share of the samples.
 Losses and weights are held only for the pairs that have them (`PairTable`), and the first
 losses are read only for pairs whose boxes meet (`box_pairs`): the set-up follows the overlaps,
 not n^2 (12,800 copies took 30 s and 2.6 GB with dense matrices).
