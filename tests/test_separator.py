@@ -17,9 +17,9 @@ from hybridnest.verify import layout_problems
 from hybridnest.search.config import SearchConfig
 from hybridnest.search.proposals import RotationProposal
 from hybridnest.search.pair_table import PairTable
-from hybridnest.search.separator import (ROTATE_SHARE, Overlaps, _best_pose, _other_rotations, _spread_rotations,
-                                         _translation_range, compress, draw_slice, least_overlap, reshape, separate,
-                                         shrinkable_axes, swap_large)
+from hybridnest.search.separator import (ROTATE_SHARE, Overlaps, _best_pose, _other_rotations, _search_pose,
+                                         _spread_rotations, _translation_range, compress, draw_slice, least_overlap,
+                                         reshape, separate, shrinkable_axes, swap_large)
 
 from conftest import EXAMPLES, star
 
@@ -90,6 +90,12 @@ def test_a_pose_search_spreads_over_pose_rotations_of_the_items_cached_angles():
     spreads = [_spread_rotations(rotations, 0, 0.0, rng) for _ in range(200)]
     assert all(len(s) == len(set(s)) == 2 and 0.0 not in s and set(s) <= {30.0, 60.0, 90.0, 120.0} for s in spreads)
     assert len({a for s in spreads for a in s}) == 4
+
+
+@pytest.mark.parametrize("count", [0, 9])
+def test_pose_rotations_outside_one_to_the_kernels_tuple_is_refused(count):
+    with pytest.raises(ValueError, match="pose_rotations"):
+        SearchConfig.from_dict({"pose_rotations": count})
 
 
 def test_a_copy_spanning_the_shrunk_box_is_turned_to_fit():
@@ -217,6 +223,8 @@ def test_a_pose_search_over_several_rotations_scores_the_pose_and_rotation_it_re
         assert np.allclose(np.delete(row, c), ov.losses(there, t[None], c)[0], rtol=1e-9, atol=1e-12)
         turned_away += turned != rot
     assert turned_away > 0
+    # any number of rotations runs one compiled kernel (the warm-up before a budget compiles it)
+    assert len(_search_pose.signatures) == 1
 
 
 def test_pose_grid_reads_every_polygon_that_overlaps_a_pose():

@@ -4,6 +4,9 @@ from __future__ import annotations
 
 from dataclasses import asdict, dataclass, fields
 
+# the separator's pose search takes its rotations' packs as a tuple of this length (one compiled kernel)
+POSE_ROTATIONS_MAX = 8
+
 
 @dataclass
 class SearchConfig:
@@ -112,6 +115,8 @@ class SearchConfig:
                cfg.prior_every, cfg.elite_tournament, cfg.separator_rotations, cfg.pose_rotations, cfg.ruin_draws) < 1:
             raise ValueError("prior_rotations, prior_copies, prior_moves, prior_elites, prior_slices, prior_every, "
                              "elite_tournament, separator_rotations, pose_rotations and ruin_draws must be >= 1")
+        if cfg.pose_rotations > POSE_ROTATIONS_MAX:
+            raise ValueError(f"pose_rotations must be at most {POSE_ROTATIONS_MAX}, got {cfg.pose_rotations!r}")
         if not 0 <= cfg.prior_angles <= 1 or not 0 <= cfg.edge_rotation <= 1 or cfg.edge_count < 1:
             raise ValueError("prior_angles and edge_rotation must be in [0, 1], edge_count >= 1")
         if not 0 <= cfg.reshape_share <= 1 or cfg.reshape_max < 1 or cfg.reshape_slack < 0:

@@ -36,6 +36,7 @@ from hybridnest.layout import Layout, bounding_box, copy_boxes, layout_cost, rot
 from hybridnest.nfp_cache import NFPCache
 from hybridnest.verify import _point_segment_d2, box_pairs, layout_problems
 
+from .config import POSE_ROTATIONS_MAX
 from .pair_table import PairTable
 from .proposals import RotationProposal
 
@@ -246,9 +247,9 @@ def _search_pose(samples, turn, lo, hi, side, edges, first, boxes, group, shift,
     group[k] translated by shift[k], its pair's GLS weight weight[k]; the loss shaped by
     root_hull and eps_of as `_pair_shape` says): evaluate `samples` (translations, sample i at
     rotation turn[i], inside [lo[r], hi[r]]; rotation r's NFPs are edges[r], first[r], boxes[r],
-    tuples of R packs), refine the best DESCENTS of them no two of one rotation closer than
-    DISTINCT x `side` by coordinate descent at their rotation, and their best once more with
-    finer steps. Returns (weighted overlap, rotation index, x, y, the pair losses there, 0
+    tuples of POSE_ROTATIONS_MAX packs, the first R read), refine the best DESCENTS of them no
+    two of one rotation closer than DISTINCT x `side` by coordinate descent at their rotation,
+    and their best once more with finer steps. Returns (weighted overlap, rotation index, x, y, the pair losses there, 0
     against c itself)."""
     K, R = group.shape[0], lo.shape[0]
     scale, eps = _pair_shape(root_hull, eps_of, c, np.arange(K))
@@ -441,6 +442,7 @@ def _best_pose(ov: Overlaps, c: int, rots: list[float], box: np.ndarray, rng: np
     if n < 2:
         return 0.0, spans[0][0], here[0], np.empty(0, dtype=np.int64), np.empty(0)
     packs = [ov._pack(item, r) for r, _ in spans]
+    packs += packs[:1] * (POSE_ROTATIONS_MAX - len(packs))   # one tuple length: one compiled kernel for any R
     samples, turn = _samples(rng.random((BOX_SAMPLES + FOCUS_SAMPLES, 2)), here, extent, lo, hi)
     e, r, x, y, losses = _search_pose(samples, turn, lo, hi, float(extent[0].min()), *map(tuple, zip(*packs)),
                                       ov.copy_key, ov.layout.translation, ov.weight.row(c), ov.root_hull,
