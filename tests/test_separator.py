@@ -182,15 +182,21 @@ def random_weights(ov: Overlaps, rng: np.random.Generator, spread: float) -> Non
             ov.weight[a, b] = 1.0 + rng.random() * spread
 
 
-def test_pose_search_kernel_scores_the_pose_it_returns_and_stays_in_the_box():
-    # the numba pose search's weighted loss is the pair losses' weighted sum at its pose
-
-    inst, cache, rotations, rng, feasible = constructed(EXAMPLES / "pcb8.json", 5)
+def piled_overlaps(kit):
+    """A constructive layout of `kit` pulled 40 % towards its box's centre, its overlaps with random
+    pair weights: (instance, rotation proposal, rng, box, the piled layout, its Overlaps)."""
+    inst, cache, rotations, rng, feasible = constructed(kit, 5)
     box = bounding_box(inst, feasible)
     piled = feasible.copy()
     piled.translation = feasible.translation * 0.6 + 0.4 * (box[:2] + box[2:]) / 2
     ov = Overlaps(inst, cache, piled)
     random_weights(ov, rng, 3)
+    return inst, rotations, rng, box, piled, ov
+
+
+def test_pose_search_kernel_scores_the_pose_it_returns_and_stays_in_the_box():
+    # the numba pose search's weighted loss is the pair losses' weighted sum at its pose
+    inst, rotations, rng, box, piled, ov = piled_overlaps(EXAMPLES / "pcb8.json")
     for c in range(len(inst.copies)):
         rot = float(piled.rotation[c])
         e, turned, t, cols, row = _best_pose(ov, c, [rot], box, rng)
@@ -204,12 +210,7 @@ def test_pose_search_kernel_scores_the_pose_it_returns_and_stays_in_the_box():
 
 
 def test_a_pose_search_over_several_rotations_scores_the_pose_and_rotation_it_returns():
-    inst, cache, rotations, rng, feasible = constructed(EXAMPLES / "land4.json", 5)
-    box = bounding_box(inst, feasible)
-    piled = feasible.copy()
-    piled.translation = feasible.translation * 0.6 + 0.4 * (box[:2] + box[2:]) / 2
-    ov = Overlaps(inst, cache, piled)
-    random_weights(ov, rng, 3)
+    inst, rotations, rng, box, piled, ov = piled_overlaps(EXAMPLES / "land4.json")
     turned_away = 0
     for c in range(len(inst.copies)):
         rot = float(piled.rotation[c])
