@@ -3,14 +3,18 @@ Sparrow (spyrrow) runs once for the whole budget on all cores at a strip height 
 hybridnest's own layout, its box's height and, in a second run, its width (the layout turned a
 quarter). No user knows that height before solving; the seed's grid (`sparrow-grid`) spends the
 same budget finding one. A stronger Sparrow than the grid, to say how far ahead hybridnest is of
-Sparrow itself and not only of the protocol around it.
+Sparrow itself and not only of the protocol around it. With `--solvers sparrow,strip`, hybridnest's
+own strip mode (`hybridnest solve --strip-height`) runs at the same height in the same run, for
+the same budget on the same cores: the two strip optimizers side by side.
 
-Writes a CSV in `hybridnest bench`'s columns: the hybridnest rows read, then Sparrow's (solvers
-`sparrow-at-height` and `sparrow-at-width`, every layout verified), so `scripts/prior_ablation.py`
-tables one against the other.
+Writes a CSV in `hybridnest bench`'s columns: the hybridnest rows read, then the new ones (solvers
+`sparrow-at-height`, `sparrow-at-width`, `strip-at-height`, `strip-at-width`; every layout
+verified and scored by its own bounding box), so `scripts/prior_ablation.py` tables one against
+the other.
 
     python scripts/sparrow_at_height.py benchmarks/results/RUN.csv --budget 60s --cores 2 \
-        --out benchmarks/results/RUN_sparrow_at_height.csv [--resume] [--kits DIR...] [--tiers p8] [--sides height]
+        --out benchmarks/results/RUN_sparrow_at_height.csv [--resume] [--kits DIR...] [--tiers p8] \
+        [--sides height] [--solvers sparrow,strip] [--rows SOLVER]
     python scripts/prior_ablation.py benchmarks/results/RUN_sparrow_at_height.csv --reference sparrow-at-height
 """
 
@@ -25,8 +29,10 @@ from pathlib import Path
 ROOT = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(ROOT))
 from hybridnest.bench import FIELDS, git_commit, machine_line, read_rows  # noqa: E402
+from hybridnest.api import solve  # noqa: E402
 from hybridnest.budget import parse_budget  # noqa: E402
-from hybridnest.instance import load_instance  # noqa: E402
+from hybridnest.instance import Instance, load_instance, with_panel  # noqa: E402
+from hybridnest.panel import Panel  # noqa: E402
 from hybridnest.solution import make_solution  # noqa: E402
 from hybridnest.sparrow_grid import run_sparrow  # noqa: E402
 
@@ -42,6 +48,14 @@ def kit_path(row: dict, kits: list[Path]) -> Path:
     raise SystemExit(f"sparrow_at_height: error: no kit file for {row['tier']}/{row['kit']} under {kits}")
 
 
+def at_height(solver: str, inst: Instance, height: float, budget: int, seed: int, cores: int):
+    """The layout `solver` (sparrow, or hybridnest's strip mode) finds at strip height `height`."""
+    if solver == "sparrow":
+        return run_sparrow(inst, height, budget, seed, cores)
+    strip = with_panel(inst, Panel(height=height + 2 * inst.margin))
+    return solve(strip, budget=budget, seed=seed, workers=cores).layout
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("results", help="a `hybridnest bench` CSV with hybridnest rows")
@@ -51,17 +65,22 @@ def main() -> None:
                     help="folders holding TIER/KIT.json (default: benchmarks/)")
     ap.add_argument("--tiers", default=None, help="only these tiers, comma-separated (default: every one)")
     ap.add_argument("--sides", default="height,width", help="which of the layout's sides to give Sparrow")
+    ap.add_argument("--solvers", default="sparrow", help="sparrow, strip (hybridnest's strip mode) or both")
+    ap.add_argument("--rows", default="hybridnest", help="which solver's rows of RESULTS give the heights")
     ap.add_argument("--out", type=Path, required=True)
     ap.add_argument("--resume", action="store_true", help="keep the rows --out already has")
     args = ap.parse_args()
     sides = args.sides.split(",")
     if not set(sides) <= {"height", "width"}:
         raise SystemExit("sparrow_at_height: error: --sides: height, width or both")
+    solvers = args.solvers.split(",")
+    if not set(solvers) <= {"sparrow", "strip"}:
+        raise SystemExit("sparrow_at_height: error: --solvers: sparrow, strip or both")
     tiers = None if args.tiers is None else set(args.tiers.split(","))
     budget = int(parse_budget(args.budget))
     commit = git_commit()
     with open(args.results, newline="") as f:
-        rows = [r for r in csv.DictReader(f) if r["solver"] == "hybridnest" and r["valid"] == "1"
+        rows = [r for r in csv.DictReader(f) if r["solver"] == args.rows and r["valid"] == "1"
                 and (tiers is None or r["tier"] in tiers)]
     done = {(r["tier"], r["kit"], r["seed"], r["solver"]) for r in read_rows(args.out)} if args.resume else set()
     new = not args.out.exists() or not args.resume
@@ -72,13 +91,13 @@ def main() -> None:
             out.writerows(rows)
         for row in rows:
             inst = load_instance(str(kit_path(row, args.kits)))
-            for side in sides:
-                solver = f"sparrow-at-{side}"
+            for side, name in ((side, name) for side in sides for name in solvers):
+                solver = f"{name}-at-{side}"
                 if (row["tier"], row["kit"], row["seed"], solver) in done:
                     continue
                 t0 = time.perf_counter()
-                sol = make_solution(inst, run_sparrow(inst, float(row[side]) * (1 + HEIGHT_ROOM), budget,
-                                                      int(row["seed"]), args.cores))
+                sol = make_solution(inst, at_height(name, inst, float(row[side]) * (1 + HEIGHT_ROOM), budget,
+                                                    int(row["seed"]), args.cores))
                 wall = time.perf_counter() - t0
                 problems = sol.problems()
                 out.writerow({**row, "solver": solver, "budget_s": budget, "workers": args.cores,
@@ -88,7 +107,7 @@ def main() -> None:
                               "problem": "; ".join(problems)[:200], "commit": commit, "solution": ""})
                 f.flush()
                 print(f"{row['tier']}/{row['kit']} seed {row['seed']} {solver}: {sol.occupancy:.4%} "
-                      f"(hybridnest {float(row['occupancy']):.4%})", flush=True)
+                      f"({args.rows} {float(row['occupancy']):.4%})", flush=True)
     print(machine_line())
 
 
