@@ -13,7 +13,7 @@ verified and scored by its own bounding box), so `scripts/prior_ablation.py` tab
 the other.
 
     python scripts/sparrow_at_height.py benchmarks/results/RUN.csv --budget 60s --cores 2 \
-        --out benchmarks/results/RUN_sparrow_at_height.csv [--resume] [--kits DIR...] [--tiers p8] \
+        --out benchmarks/results/RUN_sparrow_at_height.csv [--resume] [--kits DIR...] [--tiers p8] [--seeds 1] \
         [--sides height] [--solvers sparrow,strip] [--rows SOLVER]
     python scripts/prior_ablation.py benchmarks/results/RUN_sparrow_at_height.csv --reference sparrow-at-height
 """
@@ -64,6 +64,7 @@ def main() -> None:
     ap.add_argument("--kits", nargs="*", type=Path, default=[ROOT / "benchmarks"],
                     help="folders holding TIER/KIT.json (default: benchmarks/)")
     ap.add_argument("--tiers", default=None, help="only these tiers, comma-separated (default: every one)")
+    ap.add_argument("--seeds", type=int, default=None, help="only the rows of seeds below this (default: every one)")
     ap.add_argument("--sides", default="height,width", help="which of the layout's sides to give Sparrow")
     ap.add_argument("--solvers", default="sparrow", help="sparrow, strip (hybridnest's strip mode) or both")
     ap.add_argument("--rows", default="hybridnest", help="which solver's rows of RESULTS give the heights")
@@ -81,7 +82,7 @@ def main() -> None:
     commit = git_commit()
     with open(args.results, newline="") as f:
         rows = [r for r in csv.DictReader(f) if r["solver"] == args.rows and r["valid"] == "1"
-                and (tiers is None or r["tier"] in tiers)]
+                and (tiers is None or r["tier"] in tiers) and (args.seeds is None or int(r["seed"]) < args.seeds)]
     done = {(r["tier"], r["kit"], r["seed"], r["solver"]) for r in read_rows(args.out)} if args.resume else set()
     new = not args.out.exists() or not args.resume
     with open(args.out, "w" if new else "a", newline="") as f:
