@@ -92,6 +92,32 @@ def test_a_pose_search_spreads_over_pose_rotations_of_the_items_cached_angles():
     assert len({a for s in spreads for a in s}) == 4
 
 
+def test_pose_spread_prior_draws_the_cached_angles_by_the_angle_priors_weights():
+    inst = load_instance(EXAMPLES / "land4.json")
+    rotations = RotationProposal(inst, SearchConfig(pose_rotations=2, pose_spread="prior"))
+    rotations.used[0] = [0.0, 30.0, 60.0, 90.0]
+    rng = np.random.default_rng(0)
+    weights = [np.full(len(a), 1.0 / len(a)) for a in rotations.allowed]
+    weights[0][np.flatnonzero(np.isin(rotations.allowed[0], [30.0, 60.0, 90.0]))] = [0.6, 0.3, 0.1]
+    rotations.angle_weights = weights
+    picks = [_spread_rotations(rotations, 0, 0.0, rng)[0] for _ in range(3000)]
+    assert [round(picks.count(a) / len(picks), 1) for a in (30.0, 60.0, 90.0)] == [0.6, 0.3, 0.1]
+
+
+def test_pose_spread_bandit_favours_the_cached_angles_that_won_their_pose_searches():
+    inst = load_instance(EXAMPLES / "land4.json")
+    rotations = RotationProposal(inst, SearchConfig(pose_rotations=2, pose_spread="bandit"))
+    rotations.used[0] = [0.0, 30.0, 60.0, 90.0]
+    for _ in range(20):   # 30 wins every search it joins, 60 none, 90 is new
+        rotations.record_spread(0, [30.0, 60.0], 30.0)
+    assert rotations.spread_record[0] == {30.0: (20, 20), 60.0: (0, 20)}
+    rng = np.random.default_rng(0)
+    picks = [_spread_rotations(rotations, 0, 0.0, rng)[0] for _ in range(1000)]
+    assert picks.count(60.0) < 20 and picks.count(30.0) > 600 and picks.count(90.0) > 0
+    rotations.record_spread(0, [90.0], None)   # a search that found no pose: a try, no win
+    assert rotations.spread_record[0][90.0] == (0, 1)
+
+
 @pytest.mark.parametrize("count", [0, 9])
 def test_pose_rotations_outside_one_to_the_kernels_tuple_is_refused(count):
     with pytest.raises(ValueError, match="pose_rotations"):
@@ -358,3 +384,8 @@ def test_stale_episodes_of_a_few_parts_go_on_once_in_another_box_shape(monkeypat
                              "panel": {"max_width": 1000, "max_height": 1000}})
     driver.run_worker(bounded, 0, 0, None, 200, cfg)
     assert not aspects
+
+
+def test_an_unknown_pose_spread_is_refused():
+    with pytest.raises(ValueError, match="pose_spread"):
+        SearchConfig.from_dict({"pose_spread": "greedy"})

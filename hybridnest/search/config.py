@@ -83,6 +83,10 @@ class SearchConfig:
     prior_angles: float = 0.0       # share of rotation proposals drawn from the policy's angle prior, read
                                     # once per solve (PolicyProposer.angle_weights; a branch of the mix
                                     # above, after edge_rotation; the `angles` teacher trains it)
+    pose_spread: str = "uniform"    # how the pose search draws its pose_rotations - 1 cached angles: "uniform";
+                                    # "prior": by the angle prior's weights (a policy's, read once per solve;
+                                    # uniform without one); "bandit": Thompson sampling on each angle's record
+                                    # of winning the pose searches it joined (RotationProposal.pick_cached)
 
     @classmethod
     def from_dict(cls, d: dict) -> "SearchConfig":
@@ -109,6 +113,8 @@ class SearchConfig:
             raise ValueError(f"lattice_copies must be >= 1, got {cfg.lattice_copies!r}")
         if not 0 <= cfg.policy_mix <= 1 or cfg.policy_temperature <= 0 or cfg.policy_episodes < 1:
             raise ValueError("policy_mix must be in [0, 1], policy_temperature > 0, policy_episodes >= 1")
+        if cfg.pose_spread not in ("uniform", "prior", "bandit"):
+            raise ValueError(f"pose_spread must be 'uniform', 'prior' or 'bandit', got {cfg.pose_spread!r}")
         if cfg.compress_axis not in ("uniform", "bandit"):
             raise ValueError(f"compress_axis must be 'uniform' or 'bandit', got {cfg.compress_axis!r}")
         if min(cfg.prior_rotations, cfg.prior_copies, cfg.prior_moves, cfg.prior_elites, cfg.prior_slices,

@@ -109,7 +109,7 @@ def run_worker(inst: Instance, seed: int, worker: int, budget_s: float | None, m
         from .policy_proposals import PolicyProposer
 
         proposer = PolicyProposer(inst, cfg.policy, cfg, seed * 1000 + worker, hooks.inference, rotations.allowed)
-        if cfg.prior_angles > 0:
+        if cfg.prior_angles > 0 or cfg.pose_spread == "prior":
             rotations.angle_weights = proposer.angle_weights(rng, rotations.aligned)
     reads_prior = proposer is not None and max(cfg.prior_rotations, cfg.prior_copies, cfg.prior_moves) > 1
     total = inst.total_area

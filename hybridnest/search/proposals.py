@@ -38,6 +38,8 @@ class RotationProposal:
         self.angle_weights: list[np.ndarray] | None = None
         self.allowed = [inst.allowed_rotations(k) for k in range(len(inst.items))]
         self.used: list[list[float]] = [[] for _ in inst.items]
+        # per item, per cached angle: (wins, tries) in the pose searches' spreads (pose_spread "bandit")
+        self.spread_record: list[dict[float, tuple[int, int]]] = [{} for _ in inst.items]
         self.aligned = [self._aligned(k) for k in range(len(inst.items))]
         for k, it in enumerate(inst.items):   # boards turn by quarter turns on their own axes
             if it.rotations is None and axis_share(it.outline) >= cfg.quarter_turns:
@@ -103,6 +105,38 @@ class RotationProposal:
         n = 1 if self.prior is None else self.cfg.prior_rotations
         picks = [float(options[int(rng.integers(len(options)))]) for _ in range(n)]
         return picks[0] if n == 1 else self.prior.best_rotation(k, picks, rng)
+
+    def pick_cached(self, k: int, angles: list[float], want: int, rng: np.random.Generator) -> list[float]:
+        """`want` distinct ones of `angles` (item k's cached angles) for a pose search to spread its
+        samples over, as `pose_spread` draws them: uniformly; by the angle prior's weights; or by
+        Thompson sampling on each angle's record (`record_spread`), Beta(1 + wins, 1 + losses)."""
+        if self.cfg.pose_spread == "bandit":
+            record = self.spread_record[k]
+            wins, tries = np.array([record.get(a, (0, 0)) for a in angles], float).T
+            score = rng.beta(1 + wins, 1 + tries - wins)
+            return [angles[i] for i in np.argsort(-score)[:want]]
+        p = self._prior_weights(k, angles) if self.cfg.pose_spread == "prior" else None
+        return [angles[i] for i in rng.choice(len(angles), want, replace=False, p=p)]
+
+    def _prior_weights(self, k: int, angles: list[float]) -> np.ndarray | None:
+        """The angle prior's probabilities of `angles` (some of item k's), renormalized over them;
+        None without a prior read."""
+        if self.angle_weights is None:
+            return None
+        allowed = self.allowed[k]
+        w = np.array([self.angle_weights[k][int(np.argmin(angle_gaps(allowed, a)))] for a in angles])
+        w += 1e-9 * w.max()   # each keeps a chance: a draw of several distinct ones needs as many above 0
+        return w / w.sum()
+
+    def record_spread(self, k: int, offered: list[float], taken: float | None) -> None:
+        """A pose search of item k offered the cached angles `offered` and took `taken` (the
+        bandit's record: a try for each offered, a win for the one taken)."""
+        if self.cfg.pose_spread != "bandit":
+            return
+        record = self.spread_record[k]
+        for a in offered:
+            wins, tries = record.get(a, (0, 0))
+            record[a] = (wins + (a == taken), tries + 1)
 
     def remember(self, k: int, a: float) -> None:
         """Count `a` among item k's used angles (those whose NFPs the search has computed)."""

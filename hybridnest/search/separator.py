@@ -505,7 +505,9 @@ def least_overlap(inst: Instance, cache: NFPCache, rotations: RotationProposal, 
                 if should_stop():   # a round of thousands of colliding copies takes seconds
                     return best, best_total, moves
                 rot, k = float(ov.layout.rotation[c]), int(inst.copies[c])
-                found = _best_pose(ov, c, [rot, *_spread_rotations(rotations, k, rot, rng)], box, rng)
+                spread = _spread_rotations(rotations, k, rot, rng)
+                found = _best_pose(ov, c, [rot, *spread], box, rng)
+                rotations.record_spread(k, spread, None if found is None else found[1])
                 for other in _other_rotations(rotations, k, rot, rng):
                     alt = _best_pose(ov, c, [other], box, rng)
                     if alt is not None and (found is None or alt[0] < found[0]):
@@ -529,13 +531,14 @@ def least_overlap(inst: Instance, cache: NFPCache, rotations: RotationProposal, 
 
 def _spread_rotations(rotations: RotationProposal, k: int, rot: float, rng: np.random.Generator) -> list[float]:
     """The cached angles of item k (its used ones, whose NFPs the search has) besides `rot` that a
-    copy move's pose search spreads its samples over: `pose_rotations` - 1 of them, drawn; none
-    where the item has at most FEW_ROTATIONS angles (a move searches each of them in full)."""
+    copy move's pose search spreads its samples over: `pose_rotations` - 1 of them, drawn as
+    `pose_spread` says (RotationProposal.pick_cached); none where the item has at most
+    FEW_ROTATIONS angles (a move searches each of them in full)."""
     if len(rotations.allowed[k]) <= FEW_ROTATIONS:
         return []
     others = [a for a in rotations.used[k] if a != rot]
     want = min(rotations.cfg.pose_rotations - 1, len(others))
-    return [others[i] for i in rng.choice(len(others), want, replace=False)] if want > 0 else []
+    return rotations.pick_cached(k, others, want, rng) if want > 0 else []
 
 
 def _other_rotations(rotations: RotationProposal, k: int, rot: float, rng: np.random.Generator) -> list[float]:
