@@ -36,6 +36,7 @@ class RotationProposal:
         # the learned angle prior, read once per solve (PolicyProposer.angle_weights): per item,
         # a probability per allowed angle
         self.angle_weights: list[np.ndarray] | None = None
+        self.prior_weight_of: list[dict[float, float]] = [{} for _ in inst.items]   # its weight per angle, looked up
         self.allowed = [inst.allowed_rotations(k) for k in range(len(inst.items))]
         self.used: list[list[float]] = [[] for _ in inst.items]
         # per item, per cached angle: (wins, tries) in the pose searches' spreads (pose_spread "bandit")
@@ -123,8 +124,11 @@ class RotationProposal:
         None without a prior read."""
         if self.angle_weights is None:
             return None
-        allowed = self.allowed[k]
-        w = np.array([self.angle_weights[k][int(np.argmin(angle_gaps(allowed, a)))] for a in angles])
+        weight_of = self.prior_weight_of[k]
+        for a in angles:
+            if a not in weight_of:
+                weight_of[a] = float(self.angle_weights[k][int(np.argmin(angle_gaps(self.allowed[k], a)))])
+        w = np.array([weight_of[a] for a in angles])
         w += 1e-9 * w.max()   # each keeps a chance: a draw of several distinct ones needs as many above 0
         return w / w.sum()
 
