@@ -27,7 +27,7 @@ import numpy as np
 
 from .construct import construct
 from .forbidden import forbidden_boundary
-from .geometry import angle_gaps, resample_ring, rotate, signed_area
+from .geometry import nearest_angle, resample_ring, rotate, signed_area
 from .instance import Instance
 from .layout import Layout, bounding_box, copy_boxes, occupancy
 from .nfp_cache import NFPCache
@@ -156,7 +156,7 @@ class LayoutView:
         """The allowed rotation nearest to the copy's rotation turned by bin k."""
         allowed = self.allowed[self.inst.copies[c]]
         target = (float(layout.rotation[c]) + relative_rotation(k)) % 360.0
-        return float(allowed[int(np.argmin(angle_gaps(allowed, target)))])
+        return float(allowed[nearest_angle(allowed, target)])
 
     def boundary(self, cache: NFPCache, layout: Layout, c: int, rot: float) -> tuple[Boundary, np.ndarray]:
         """∂F(c, rot) as stage-2 tokens, and its resampled points (translations of copy c)."""

@@ -185,6 +185,11 @@ def angle_gaps(angles, target: float) -> np.ndarray:
     return np.abs((np.asarray(angles, dtype=np.float64) - target + 180.0) % 360.0 - 180.0)
 
 
+def nearest_angle(angles, target: float) -> int:
+    """The index of the one of `angles` nearest to `target` (degrees, around the circle)."""
+    return int(np.argmin(angle_gaps(angles, target)))
+
+
 def axis_share(ring: Ring, tolerance_deg: float = 1.0) -> float:
     """The share of the ring's perimeter on edges parallel to its minimum-area rectangle's sides
     (1 for rectangles and L/U/notched boards, about 0 for discs and coastlines)."""

@@ -22,6 +22,7 @@ from __future__ import annotations
 
 import argparse
 import csv
+import itertools
 import sys
 import time
 from pathlib import Path
@@ -92,7 +93,7 @@ def main() -> None:
             out.writerows(rows)
         for row in rows:
             inst = load_instance(str(kit_path(row, args.kits)))
-            for side, name in ((side, name) for side in sides for name in solvers):
+            for side, name in itertools.product(sides, solvers):
                 solver = f"{name}-at-{side}"
                 if (row["tier"], row["kit"], row["seed"], solver) in done:
                     continue

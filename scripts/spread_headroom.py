@@ -20,7 +20,6 @@ from pathlib import Path
 import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parent.parent))
-from hybridnest.geometry import angle_gaps  # noqa: E402
 from hybridnest.instance import load_instance  # noqa: E402
 from hybridnest.search import separator  # noqa: E402
 from hybridnest.search.config import SearchConfig  # noqa: E402
@@ -47,8 +46,7 @@ def main() -> None:
         found = best_pose(ov, c, rots, box, rng)
         if len(rots) == 3 and found is not None and seen.get("rot") == rots[0]:
             r, k, wins = seen["rotations"], seen["k"], seen["wins"]
-            prior = [float(r.angle_weights[k][int(np.argmin(angle_gaps(r.allowed[k], a)))]) for a in rots[1:]]
-            events.append((rots.index(found[1]), [(p, wins[k, a]) for p, a in zip(prior, rots[1:])]))
+            events.append((rots.index(found[1]), [(r.prior_weight(k, a), wins[k, a]) for a in rots[1:]]))
             if found[1] != rots[0]:
                 wins[k, found[1]] += 1
         return found

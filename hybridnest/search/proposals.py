@@ -14,7 +14,7 @@ import numpy as np
 
 from hybridnest.construct import insert_copies
 from hybridnest.forbidden import Placement, best_placement
-from hybridnest.geometry import angle_gaps, axis_share, hull_edge_angles, min_area_rect_angle
+from hybridnest.geometry import axis_share, hull_edge_angles, min_area_rect_angle, nearest_angle
 from hybridnest.instance import Instance
 from hybridnest.layout import Layout, copy_boxes, rotated_box
 from hybridnest.nfp_cache import NFPCache
@@ -58,7 +58,7 @@ class RotationProposal:
         allowed = self.allowed[k]
         out = []
         for target in angles:
-            a = float(allowed[int(np.argmin(angle_gaps(allowed, target)))])
+            a = float(allowed[nearest_angle(allowed, target)])
             if a not in out:
                 out.append(a)
         return out
@@ -81,7 +81,7 @@ class RotationProposal:
         if not self.explore and self.used[k]:
             return self._uniform(k, self.used[k], rng), False
         if current is not None and u < cfg.nudge_rotation and len(allowed) > 1:
-            i = int(np.argmin(angle_gaps(allowed, current)))
+            i = nearest_angle(allowed, current)
             step = int(rng.integers(1, cfg.nudge_bins + 1)) * (1 if rng.random() < 0.5 else -1)
             return float(allowed[(i + step) % len(allowed)]), True
         u -= cfg.nudge_rotation
@@ -124,13 +124,16 @@ class RotationProposal:
         None without a prior read."""
         if self.angle_weights is None:
             return None
-        weight_of = self.prior_weight_of[k]
-        for a in angles:
-            if a not in weight_of:
-                weight_of[a] = float(self.angle_weights[k][int(np.argmin(angle_gaps(self.allowed[k], a)))])
-        w = np.array([weight_of[a] for a in angles])
+        w = np.array([self.prior_weight(k, a) for a in angles])
         w += 1e-9 * w.max()   # each keeps a chance: a draw of several distinct ones needs as many above 0
         return w / w.sum()
+
+    def prior_weight(self, k: int, a: float) -> float:
+        """The angle prior's weight of item k's allowed angle nearest to `a` (looked up once per angle)."""
+        weight_of = self.prior_weight_of[k]
+        if a not in weight_of:
+            weight_of[a] = float(self.angle_weights[k][nearest_angle(self.allowed[k], a)])
+        return weight_of[a]
 
     def record_spread(self, k: int, offered: list[float], taken: float | None) -> None:
         """A pose search of item k offered the cached angles `offered` and took `taken` (the
