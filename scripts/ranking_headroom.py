@@ -17,6 +17,11 @@ draws where the heuristic takes one:
   weighted overlap wins, as the separator already chooses between its current and one other.
 - `construct` and `recreate`: the rotation of each copy a constructive start, or a
   ruin-and-recreate move, puts back: each drawn one is placed, the least cost wins.
+- `start`: a whole constructive start (its order and rotations): N are built, the least panel
+  cost starts the episode (where the critic would rank fresh starts, as `prior_elites` ranks the
+  elites an episode restarts from).
+- `elites`: the elite an episode restarts from: the search's own `elite_tournament` set to N, the
+  best of N uniform draws by occupancy (the no-model control of `prior_elites`).
 - `ruin`: a whole ruin-and-recreate move, which copies it lifts included: the search's own
   `ruin_draws` set to N, so N such moves are made from the same layout and the least cost of
   those not worse wins.
@@ -50,10 +55,9 @@ sys.path.insert(0, str(ROOT))
 from hybridnest import construct as constructive  # noqa: E402
 from hybridnest import load_instance  # noqa: E402
 from hybridnest.forbidden import best_placement  # noqa: E402
-from hybridnest.layout import copy_boxes  # noqa: E402
-from hybridnest.search import proposals  # noqa: E402
+from hybridnest.layout import copy_boxes, layout_cost  # noqa: E402
+from hybridnest.search import driver, proposals  # noqa: E402
 from hybridnest.search.config import SearchConfig  # noqa: E402
-from hybridnest.search.driver import run_worker  # noqa: E402
 
 
 def oracle_relocate(draws: int):
@@ -102,15 +106,27 @@ def oracle_insert_copies(draws: int):
     return insert_copies
 
 
+def oracle_construct(draws: int):
+    """`construct.construct` made `draws` times, the layout of least panel cost returned (None
+    when the budget ended first)."""
+    def construct(inst, cache, draw_rotation, rng, aspect=None, should_stop=None):
+        made = [constructive.construct(inst, cache, draw_rotation, rng, aspect, should_stop) for _ in range(draws)]
+        if any(layout is None for layout in made):
+            return None
+        return min(made, key=lambda layout: layout_cost(inst, layout))
+    return construct
+
+
 # decision -> (module, name of the function the oracle stands in for, the oracle given draws);
-# `separate` and `ruin` need none: a setting of the search's is their best of N
+# `separate`, `ruin` and `elites` need none: a setting of the search's is their best of N
 PATCHES = {
     "relocate": (proposals, "relocate", oracle_relocate),
     "construct": (constructive, "insert_copies", oracle_insert_copies),
     "recreate": (proposals, "insert_copies", oracle_insert_copies),
+    "start": (driver, "construct", oracle_construct),
 }
-SETTINGS = {"separate": "separator_rotations", "ruin": "ruin_draws"}
-DECISIONS = ["relocate", "separate", "construct", "recreate", "ruin"]
+SETTINGS = {"separate": "separator_rotations", "ruin": "ruin_draws", "elites": "elite_tournament"}
+DECISIONS = ["relocate", "separate", "construct", "recreate", "ruin", "start", "elites"]
 
 
 @contextlib.contextmanager
@@ -133,7 +149,7 @@ def solve(inst, seed: int, moves: int, cfg: SearchConfig, decision: str | None, 
     """(occupancy, seconds) of one worker's fixed-move search, `decision` ranked by the oracle."""
     with oracle(decision, draws, cfg) as ranked:
         t0 = time.perf_counter()
-        res = run_worker(inst, seed, 0, None, moves, ranked)
+        res = driver.run_worker(inst, seed, 0, None, moves, ranked)
         return res.occupancy, time.perf_counter() - t0
 
 
