@@ -22,6 +22,8 @@ draws where the heuristic takes one:
   elites an episode restarts from).
 - `elites`: the elite an episode restarts from: the search's own `elite_tournament` set to N, the
   best of N uniform draws by occupancy (the no-model control of `prior_elites`).
+- `budget`: no decision, the yardstick: the plain search given N times the moves, what a search
+  N times as fast would reach (column `oracle:budget:xN`).
 - `ruin`: a whole ruin-and-recreate move, which copies it lifts included: the search's own
   `ruin_draws` set to N, so N such moves are made from the same layout and the least cost of
   those not worse wins.
@@ -126,7 +128,7 @@ PATCHES = {
     "start": (driver, "construct", oracle_construct),
 }
 SETTINGS = {"separate": "separator_rotations", "ruin": "ruin_draws", "elites": "elite_tournament"}
-DECISIONS = ["relocate", "separate", "construct", "recreate", "ruin", "start", "elites"]
+DECISIONS = ["relocate", "separate", "construct", "recreate", "ruin", "start", "elites", "budget"]
 
 
 @contextlib.contextmanager
@@ -134,7 +136,7 @@ def oracle(decision: str | None, draws: int, cfg: SearchConfig):
     """The search's config with `decision`'s draws ranked by the oracle (None: as it is); a
     stood-in function is put back after."""
     if decision not in PATCHES:
-        yield cfg if decision is None else replace(cfg, **{SETTINGS[decision]: draws})
+        yield cfg if decision in (None, "budget") else replace(cfg, **{SETTINGS[decision]: draws})
         return
     module, name, make = PATCHES[decision]
     plain = getattr(module, name)
@@ -146,10 +148,11 @@ def oracle(decision: str | None, draws: int, cfg: SearchConfig):
 
 
 def solve(inst, seed: int, moves: int, cfg: SearchConfig, decision: str | None, draws: int) -> tuple[float, float]:
-    """(occupancy, seconds) of one worker's fixed-move search, `decision` ranked by the oracle."""
+    """(occupancy, seconds) of one worker's fixed-move search, `decision` ranked by the oracle
+    (`budget`: `draws` times the moves)."""
     with oracle(decision, draws, cfg) as ranked:
         t0 = time.perf_counter()
-        res = driver.run_worker(inst, seed, 0, None, moves, ranked)
+        res = driver.run_worker(inst, seed, 0, None, moves * draws if decision == "budget" else moves, ranked)
         return res.occupancy, time.perf_counter() - t0
 
 
@@ -169,7 +172,8 @@ def main() -> None:
     if unknown := set(decisions) - set(DECISIONS):
         ap.error(f"unknown decisions: {', '.join(sorted(unknown))} (known: {', '.join(DECISIONS)})")
     cfg = SearchConfig()
-    columns = {"hybridnest": None} | {f"oracle:{d}:best-of-{opts.draws}": d for d in decisions}
+    columns = {"hybridnest": None} | {
+        f"oracle:{d}:" + (f"x{opts.draws}" if d == "budget" else f"best-of-{opts.draws}"): d for d in decisions}
     done = set()
     if opts.out.exists():
         done = {(r["kit"], r["seed"], r["solver"], r["moves"]) for r in csv.DictReader(opts.out.open())}
