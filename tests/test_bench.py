@@ -163,3 +163,49 @@ def test_sparrow_at_the_height_of_hybridnests_layouts(tmp_path):
     # each Sparrow run within the strip it was given
     assert float(here["sparrow-at-height"]["height"]) <= float(here["hybridnest"]["height"]) * (1 + 1e-5)
     assert float(here["sparrow-at-width"]["height"]) <= float(here["hybridnest"]["width"]) * (1 + 1e-5)
+
+
+def load_script(name: str):
+    path = Path(__file__).resolve().parent.parent / "scripts" / f"{name}.py"
+    spec = importlib.util.spec_from_file_location(name, path)
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    return module
+
+
+def test_ranking_headroom_start_oracle_takes_the_least_cost_start():
+    import numpy as np
+
+    from hybridnest import load_instance
+    from hybridnest.construct import construct
+    from hybridnest.layout import layout_cost
+    from hybridnest.nfp_cache import NFPCache
+    from hybridnest.search.config import SearchConfig
+    from hybridnest.search.proposals import RotationProposal
+
+    headroom = load_script("ranking_headroom")
+    inst = load_instance(EXAMPLES / "land4.json")
+
+    def fresh():   # the same draws from the same state
+        return NFPCache(inst), RotationProposal(inst, SearchConfig()).draw, np.random.default_rng(5)
+
+    cache, draw, rng = fresh()
+    costs = [layout_cost(inst, construct(inst, cache, draw, rng)) for _ in range(3)]
+    cache, draw, rng = fresh()
+    best = headroom.oracle_construct(3)(inst, cache, draw, rng)
+    assert len(set(costs)) > 1 and layout_cost(inst, best) == min(costs)
+
+
+def test_ranking_headroom_smoke(tmp_path):
+    kits = tmp_path / "tier"
+    kits.mkdir()
+    (kits / "land4.json").write_text((EXAMPLES / "land4.json").read_text())
+    out = tmp_path / "h.csv"
+    script = Path(__file__).resolve().parent.parent / "scripts" / "ranking_headroom.py"
+    p = subprocess.run([sys.executable, str(script), str(kits), "--decisions", "start,elites,budget", "--moves", "80",
+                        "--draws", "2", "--out", str(out)], capture_output=True, text=True)
+    assert p.returncode == 0, p.stderr
+    rows = list(csv.DictReader(out.open()))
+    assert [r["solver"] for r in rows] == ["hybridnest", "oracle:start:best-of-2", "oracle:elites:best-of-2",
+                                           "oracle:budget:x2"]
+    assert all(0.3 < float(r["occupancy"]) <= 1 for r in rows), rows
