@@ -17,6 +17,9 @@ draws where the heuristic takes one:
   weighted overlap wins, as the separator already chooses between its current and one other.
 - `construct` and `recreate`: the rotation of each copy a constructive start, or a
   ruin-and-recreate move, puts back: each drawn one is placed, the least cost wins.
+- `ruin`: a whole ruin-and-recreate move, which copies it lifts included: the search's own
+  `ruin_draws` set to N, so N such moves are made from the same layout and the least cost of
+  those not worse wins.
 - `start`: a whole constructive start (its order and rotations): N are built, the least panel
   cost starts the episode (where the critic would rank fresh starts, as `prior_elites` ranks the
   elites an episode restarts from).
@@ -24,9 +27,6 @@ draws where the heuristic takes one:
   best of N uniform draws by occupancy (the no-model control of `prior_elites`).
 - `budget`: no decision, the yardstick: the plain search given N times the moves, what a search
   N times as fast would reach (column `oracle:budget:xN`).
-- `ruin`: a whole ruin-and-recreate move, which copies it lifts included: the search's own
-  `ruin_draws` set to N, so N such moves are made from the same layout and the least cost of
-  those not worse wins.
 
 Its gap is what a perfect, free ranker of that decision's draws would add; where it is below
 issue 20's +0.3 pp, no learned ranking of them can reach the target at any cost. Beside it the
