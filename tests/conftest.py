@@ -1,3 +1,4 @@
+import importlib.util
 import json
 import math
 import os
@@ -12,6 +13,14 @@ os.environ["HYBRIDNEST_CHECKS"] = "1"
 
 ROOT = Path(__file__).resolve().parent.parent
 EXAMPLES = ROOT / "examples"
+
+
+def script_module(name: str):
+    """A script of scripts/ as a module, to test its functions."""
+    spec = importlib.util.spec_from_file_location(name, ROOT / "scripts" / f"{name}.py")
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    return module
 
 
 def star(n: int, seed: int, scale: float = 10.0) -> np.ndarray:

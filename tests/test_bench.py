@@ -9,7 +9,7 @@ from pathlib import Path
 
 import pytest
 
-from conftest import EXAMPLES
+from conftest import EXAMPLES, script_module
 from hybridnest import bench
 
 
@@ -106,10 +106,7 @@ def test_anytime_curves_read_each_run_s_history_and_resume(tmp_path):
 
 
 def test_portfolio_headroom_scores_each_seeds_pick_on_the_other_seed(tmp_path):
-    spec = importlib.util.spec_from_file_location(
-        "portfolio_headroom", Path(__file__).resolve().parent.parent / "scripts" / "portfolio_headroom.py")
-    script = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(script)
+    script = script_module("portfolio_headroom")
     occupancy = {0: {"default": (0.70, 0.70), "compress": (0.69, 0.69), "relocate": (0.71, 0.71),
                      "elites": (0.70, 0.695)},
                  1: {"default": (0.72, 0.70), "compress": (0.70, 0.73), "relocate": (0.71, 0.70),
@@ -165,14 +162,6 @@ def test_sparrow_at_the_height_of_hybridnests_layouts(tmp_path):
     assert float(here["sparrow-at-width"]["height"]) <= float(here["hybridnest"]["width"]) * (1 + 1e-5)
 
 
-def load_script(name: str):
-    path = Path(__file__).resolve().parent.parent / "scripts" / f"{name}.py"
-    spec = importlib.util.spec_from_file_location(name, path)
-    module = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(module)
-    return module
-
-
 def test_ranking_headroom_start_oracle_takes_the_least_cost_start():
     import numpy as np
 
@@ -183,7 +172,7 @@ def test_ranking_headroom_start_oracle_takes_the_least_cost_start():
     from hybridnest.search.config import SearchConfig
     from hybridnest.search.proposals import RotationProposal
 
-    headroom = load_script("ranking_headroom")
+    headroom = script_module("ranking_headroom")
     inst = load_instance(EXAMPLES / "land4.json")
 
     def fresh():   # the same draws from the same state

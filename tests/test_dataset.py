@@ -1,6 +1,5 @@
 """The dataset's preprocessing rules on small synthetic rings, the split, the loader."""
 
-import importlib.util
 import json
 import math
 from pathlib import Path
@@ -8,7 +7,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from conftest import star
+from conftest import script_module, star
 from hybridnest import dataset
 from hybridnest.dataset import Source, build, clean_polygon, split_of
 from hybridnest.geometry import rotate, signed_area
@@ -98,15 +97,6 @@ def synthetic_npz(tmp_path) -> Path:
     return npz
 
 
-def kit_script(name: str):
-    """A kit-writing script of scripts/ as a module."""
-    script = Path(__file__).resolve().parent.parent / "scripts" / f"{name}.py"
-    spec = importlib.util.spec_from_file_location(name, script)
-    module = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(module)
-    return module
-
-
 def split_ids(npz: Path, split: str) -> set[str]:
     return {f"p{k}" for k in dataset.PolygonDataset(npz).indices(split).tolist()}
 
@@ -114,7 +104,7 @@ def split_ids(npz: Path, split: str) -> set[str]:
 def test_benchmark_kits_come_from_their_splits_and_are_deterministic(tmp_path):
     """scripts/make_benchmark.py: P4, P8 and Q from the test split, M (to tune on) from the
     training split in 1-3 copies of 4-8 outlines; the same on every run."""
-    npz, bench = synthetic_npz(tmp_path), kit_script("make_benchmark")
+    npz, bench = synthetic_npz(tmp_path), script_module("make_benchmark")
     docs = []
     for out in (tmp_path / "a", tmp_path / "b"):
         bench.write_kits(str(npz), out)
@@ -132,7 +122,7 @@ def test_benchmark_kits_come_from_their_splits_and_are_deterministic(tmp_path):
 def test_heldout_kits_are_fresh_test_split_kits_and_deterministic(tmp_path):
     """scripts/make_heldout.py: the kits it promises, loadable, from the test split only, the
     same on every run."""
-    npz, heldout = synthetic_npz(tmp_path), kit_script("make_heldout")
+    npz, heldout = synthetic_npz(tmp_path), script_module("make_heldout")
     test_ids = split_ids(npz, "test")
     docs = []
     for out in (tmp_path / "a", tmp_path / "b"):
