@@ -7,10 +7,16 @@ import subprocess
 import sys
 from pathlib import Path
 
+import numpy as np
 import pytest
 
-from conftest import EXAMPLES, script_module
-from hybridnest import bench
+from conftest import EXAMPLES, ROOT, script_module
+from hybridnest import bench, load_instance
+from hybridnest.construct import construct
+from hybridnest.layout import layout_cost
+from hybridnest.nfp_cache import NFPCache
+from hybridnest.search.config import SearchConfig
+from hybridnest.search.proposals import RotationProposal
 
 
 def run_cli(*args, cwd):
@@ -88,7 +94,7 @@ def test_solver_with_its_own_budget():
 
 def test_anytime_curves_read_each_run_s_history_and_resume(tmp_path):
     solvers = "hybridnest,sparrow-grid" if importlib.util.find_spec("spyrrow") else "hybridnest"
-    script = Path(__file__).resolve().parent.parent / "scripts" / "bench_anytime.py"
+    script = ROOT / "scripts" / "bench_anytime.py"
     out = tmp_path / "anytime.csv"
     args = [sys.executable, str(script), "--budget", "3", "--checkpoints", "1,3", "--kits", "examples/pcb4.json",
             "--solvers", solvers, "--out", str(out)]
@@ -132,7 +138,7 @@ def test_portfolio_headroom_scores_each_seeds_pick_on_the_other_seed(tmp_path):
 def test_worker_profile_covers_the_worker():
     """scripts/profile_worker.py reads the whole worker: run_worker's inclusive share is its wall
     time, and every share lies in 0-100 %."""
-    script = Path(__file__).resolve().parent.parent / "scripts" / "profile_worker.py"
+    script = ROOT / "scripts" / "profile_worker.py"
     p = subprocess.run([sys.executable, str(script), str(EXAMPLES / "pcb4.json"), "--budget", "1", "--top", "8"],
                        capture_output=True, text=True)
     assert p.returncode == 0, p.stderr
@@ -149,7 +155,7 @@ def test_sparrow_at_the_height_of_hybridnests_layouts(tmp_path):
                 "--out", str(ours), cwd=tmp_path)
     assert p.returncode == 0, p.stderr
     out = tmp_path / "s.csv"
-    script = Path(__file__).resolve().parent.parent / "scripts" / "sparrow_at_height.py"
+    script = ROOT / "scripts" / "sparrow_at_height.py"
     p = subprocess.run([sys.executable, str(script), str(ours), "--budget", "1s", "--cores", "1",
                         "--kits", str(EXAMPLES.parent), "--out", str(out)], capture_output=True, text=True)
     assert p.returncode == 0, p.stderr
@@ -163,15 +169,6 @@ def test_sparrow_at_the_height_of_hybridnests_layouts(tmp_path):
 
 
 def test_ranking_headroom_start_oracle_takes_the_least_cost_start():
-    import numpy as np
-
-    from hybridnest import load_instance
-    from hybridnest.construct import construct
-    from hybridnest.layout import layout_cost
-    from hybridnest.nfp_cache import NFPCache
-    from hybridnest.search.config import SearchConfig
-    from hybridnest.search.proposals import RotationProposal
-
     headroom = script_module("ranking_headroom")
     inst = load_instance(EXAMPLES / "land4.json")
 
@@ -190,7 +187,7 @@ def test_ranking_headroom_smoke(tmp_path):
     kits.mkdir()
     (kits / "land4.json").write_text((EXAMPLES / "land4.json").read_text())
     out = tmp_path / "h.csv"
-    script = Path(__file__).resolve().parent.parent / "scripts" / "ranking_headroom.py"
+    script = ROOT / "scripts" / "ranking_headroom.py"
     p = subprocess.run([sys.executable, str(script), str(kits), "--decisions", "start,elites,budget", "--moves", "80",
                         "--draws", "2", "--out", str(out)], capture_output=True, text=True)
     assert p.returncode == 0, p.stderr
