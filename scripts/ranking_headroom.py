@@ -25,8 +25,15 @@ draws where the heuristic takes one:
   elites an episode restarts from).
 - `elites`: the elite an episode restarts from: the search's own `elite_tournament` set to N, the
   best of N uniform draws by occupancy (the no-model control of `prior_elites`).
+- `abort`: whether a compression goes on separating: one that will fail is given up at once,
+  at the cost of one move where it made its copy moves (the ceiling of a learned early stop; a
+  compression fails after SEPARATE_STRIKES strikes of rounds without progress; column
+  `oracle:abort`).
 - `budget`: no decision, the yardstick: the plain search given N times the moves, what a search
   N times as fast would reach (column `oracle:budget:xN`).
+
+With --configs, a setting of the search's runs as a column of its own at the same fixed moves
+(its no-model control, with no machine-speed noise; a timed race with `hybridnest bench` decides).
 
 Its gap is what a perfect, free ranker of that decision's draws would add; where it is below
 issue 20's +0.3 pp, no learned ranking of them can reach the target at any cost. Beside it the
@@ -37,7 +44,8 @@ scripts/prior_ablation.py tables them: per kit on the seeds' mean, the gap ± it
 and the kits better and worse.
 
     python scripts/ranking_headroom.py benchmarks/p4 --out benchmarks/results/ranking_headroom_p4.csv \
-        [--decisions relocate,separate,construct,recreate,ruin] [--moves 20000] [--draws 4] [--seed 0]
+        [--decisions relocate,separate,construct,recreate,ruin] [--configs A.json,B.json] [--moves 20000] \
+        [--draws 4] [--seed 0]
     python scripts/prior_ablation.py benchmarks/results/ranking_headroom_p4.csv
 """
 
@@ -46,6 +54,7 @@ from __future__ import annotations
 import argparse
 import contextlib
 import csv
+import json
 import sys
 import time
 from dataclasses import replace
@@ -119,6 +128,17 @@ def oracle_construct(draws: int):
     return construct
 
 
+def oracle_compress(draws: int):
+    """`separator.compress` whose failures cost one move: the compression is given up before its
+    copy moves, as a perfect early stop would (`draws` unused)."""
+    plain = driver.compress
+
+    def compress(*args, **kwargs):
+        step, made = plain(*args, **kwargs)
+        return step, (1 if step is None and made > 0 else made)
+    return compress
+
+
 # decision -> (module, name of the function the oracle stands in for, the oracle given draws);
 # `separate`, `ruin` and `elites` need none: a setting of the search's is their best of N
 PATCHES = {
@@ -126,9 +146,10 @@ PATCHES = {
     "construct": (constructive, "insert_copies", oracle_insert_copies),
     "recreate": (proposals, "insert_copies", oracle_insert_copies),
     "start": (driver, "construct", oracle_construct),
+    "abort": (driver, "compress", oracle_compress),
 }
 SETTINGS = {"separate": "separator_rotations", "ruin": "ruin_draws", "elites": "elite_tournament"}
-DECISIONS = ["relocate", "separate", "construct", "recreate", "ruin", "start", "elites", "budget"]
+DECISIONS = ["relocate", "separate", "construct", "recreate", "ruin", "start", "elites", "abort", "budget"]
 
 
 @contextlib.contextmanager
@@ -156,6 +177,13 @@ def solve(inst, seed: int, moves: int, cfg: SearchConfig, decision: str | None, 
         return res.occupancy, time.perf_counter() - t0
 
 
+def column(decision: str, draws: int) -> str:
+    """The solver column of a decision's runs."""
+    if decision == "abort":
+        return "oracle:abort"
+    return f"oracle:{decision}:" + (f"x{draws}" if decision == "budget" else f"best-of-{draws}")
+
+
 COLUMNS = ["tier", "kit", "seed", "solver", "moves", "workers", "occupancy", "wall_s", "valid", "solution"]
 
 
@@ -167,13 +195,17 @@ def main() -> None:
     ap.add_argument("--moves", type=int, default=20000)
     ap.add_argument("--draws", type=int, default=4)
     ap.add_argument("--seed", type=int, default=0)
+    ap.add_argument("--configs", default="", help="comma-separated search settings (JSON files), each run as a "
+                    "column of its own beside the plain search, as `hybridnest bench --solvers hybridnest:FILE`")
     opts = ap.parse_args()
-    decisions = opts.decisions.split(",")
+    decisions = [d for d in opts.decisions.split(",") if d]
     if unknown := set(decisions) - set(DECISIONS):
         ap.error(f"unknown decisions: {', '.join(sorted(unknown))} (known: {', '.join(DECISIONS)})")
-    cfg = SearchConfig()
-    columns = {"hybridnest": None} | {
-        f"oracle:{d}:" + (f"x{opts.draws}" if d == "budget" else f"best-of-{opts.draws}"): d for d in decisions}
+    plain = SearchConfig()
+    # solver column -> (decision the oracle ranks or None, the search's settings)
+    columns = {"hybridnest": (None, plain)} | {column(d, opts.draws): (d, plain) for d in decisions} | {
+        f"hybridnest:{path}": (None, SearchConfig.from_dict(json.loads(Path(path).read_text())))
+        for path in opts.configs.split(",") if path}
     done = set()
     if opts.out.exists():
         done = {(r["kit"], r["seed"], r["solver"], r["moves"]) for r in csv.DictReader(opts.out.open())}
@@ -184,7 +216,7 @@ def main() -> None:
         for folder in opts.folders:
             for path in sorted(Path(folder).glob("*.json")):
                 inst = load_instance(path)
-                for solver, decision in columns.items():
+                for solver, (decision, cfg) in columns.items():
                     if (path.stem, str(opts.seed), solver, str(opts.moves)) in done:
                         continue
                     occupancy, seconds = solve(inst, opts.seed, opts.moves, cfg, decision, opts.draws)

@@ -182,16 +182,28 @@ def test_ranking_headroom_start_oracle_takes_the_least_cost_start():
     assert len(set(costs)) > 1 and layout_cost(inst, best) == min(costs)
 
 
+def test_ranking_headroom_abort_oracle_charges_a_failed_compression_one_move(monkeypatch):
+    headroom = script_module("ranking_headroom")
+    made = iter([(None, 37), ("step", 12), (None, 0)])
+    monkeypatch.setattr(headroom.driver, "compress", lambda *args, **kwargs: next(made))
+    compress = headroom.oracle_compress(1)
+    # a failure's copy moves are refunded but one; a success and a compression with nothing to do are as they were
+    assert [compress() for _ in range(3)] == [(None, 1), ("step", 12), (None, 0)]
+
+
 def test_ranking_headroom_smoke(tmp_path):
     kits = tmp_path / "tier"
     kits.mkdir()
     (kits / "land4.json").write_text((EXAMPLES / "land4.json").read_text())
+    setting = tmp_path / "capped.json"
+    setting.write_text(json.dumps({"compress_moves": 2}))
     out = tmp_path / "h.csv"
     script = ROOT / "scripts" / "ranking_headroom.py"
-    p = subprocess.run([sys.executable, str(script), str(kits), "--decisions", "start,elites,budget", "--moves", "80",
-                        "--draws", "2", "--out", str(out)], capture_output=True, text=True)
+    p = subprocess.run([sys.executable, str(script), str(kits), "--decisions", "start,elites,abort,budget",
+                        "--configs", str(setting), "--moves", "80", "--draws", "2", "--out", str(out)],
+                       capture_output=True, text=True)
     assert p.returncode == 0, p.stderr
     rows = list(csv.DictReader(out.open()))
     assert [r["solver"] for r in rows] == ["hybridnest", "oracle:start:best-of-2", "oracle:elites:best-of-2",
-                                           "oracle:budget:x2"]
+                                           "oracle:abort", "oracle:budget:x2", f"hybridnest:{setting}"]
     assert all(0.3 < float(r["occupancy"]) <= 1 for r in rows), rows

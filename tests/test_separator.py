@@ -68,6 +68,19 @@ def test_separate_resolves_overlapping_copies_inside_the_box():
     assert (b[:2] >= box[:2] - 1e-9).all() and (b[2:] <= box[2:] + 1e-9).all()
 
 
+def test_a_separation_gives_up_after_max_moves_copy_moves():
+    inst, cache, rotations, _, feasible = constructed(EXAMPLES / "pcb8.json", 3)
+    box = bounding_box(inst, feasible)
+    box[2:] -= 0.15 * (box[2:] - box[:2])   # 72 % of the area: the copies cannot be separated in it
+    _, overlap, unlimited = least_overlap(inst, cache, rotations, feasible, box, np.random.default_rng(0),
+                                          lambda: False)
+    assert overlap > 0 and unlimited > 4 * len(inst.copies)
+    limit = unlimited // 4
+    _, overlap, moves = least_overlap(inst, cache, rotations, feasible, box, np.random.default_rng(0),
+                                      lambda: False, max_moves=limit)
+    assert overlap > 0 and limit <= moves < limit + len(inst.copies)   # it ends after the round that reaches it
+
+
 def test_a_copy_move_tries_separator_rotations_other_rotations_a_share_of_the_time():
     inst = load_instance(EXAMPLES / "land4.json")
     rotations = RotationProposal(inst, SearchConfig(separator_rotations=3, keep_rotation=0.0))

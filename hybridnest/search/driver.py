@@ -263,6 +263,7 @@ def run_worker(inst: Instance, seed: int, worker: int, budget_s: float | None, m
         return ep.layout.moved(c, rot, p.translation), p.cost
 
     spent = {"s": 0.0, "moves": 0}   # by compressions
+    compress_moves = math.ceil(cfg.compress_moves * len(inst.copies)) if cfg.compress_moves > 0 else None
     # strip mode's episodes follow one exploration trajectory each (hybridnest/search/strip.py):
     # its attempts are slow, so the relocations in between do not use up the episode's patience
     strip_mode = inst.panel.height is not None and cfg.compress_share > 0
@@ -335,7 +336,7 @@ def run_worker(inst: Instance, seed: int, worker: int, budget_s: float | None, m
                     ratio = cfg.compress_ratio * COMPRESS_RANGE ** -rng.random()
                     cut = slice_of(ep)
                     step, made = compress(inst, cache, rotations, ep.layout, ep.cost, ratio, rng, out_of_budget,
-                                          cfg.compress_swap, cut)
+                                          cfg.compress_swap, cut, compress_moves)
                     if cut is not None:
                         ep.axis_record[cut[0]] += (step is not None, 1)
                 spent["s"] += time.perf_counter() - started

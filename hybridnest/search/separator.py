@@ -452,21 +452,24 @@ def _best_pose(ov: Overlaps, c: int, rots: list[float], box: np.ndarray, rng: np
 
 def separate(inst: Instance, cache: NFPCache, rotations: RotationProposal, layout: Layout,
              box: np.ndarray, rng: np.random.Generator,
-             should_stop: Callable[[], bool]) -> tuple[Layout | None, int]:
+             should_stop: Callable[[], bool], max_moves: int | None = None) -> tuple[Layout | None, int]:
     """Push every copy inside `box` (turning one that spans it), then move colliding copies
-    inside it until none collide (the layout) or the strikes run out (None, also when a copy
-    fits the box at no rotation tried); also returns the number of copy moves made."""
-    least, overlap, moves = least_overlap(inst, cache, rotations, layout, box, rng, should_stop)
+    inside it until none collide (the layout) or the strikes or `max_moves` copy moves run out
+    (None, also when a copy fits the box at no rotation tried); also returns the number of copy
+    moves made."""
+    least, overlap, moves = least_overlap(inst, cache, rotations, layout, box, rng, should_stop,
+                                          max_moves=max_moves)
     return (least if overlap <= 0 else None), moves
 
 
 def least_overlap(inst: Instance, cache: NFPCache, rotations: RotationProposal, layout: Layout,
                   box: np.ndarray, rng: np.random.Generator, should_stop: Callable[[], bool],
-                  rounds: int = SEPARATE_ROUNDS) -> tuple[Layout | None, float, int]:
+                  rounds: int = SEPARATE_ROUNDS, max_moves: int | None = None) -> tuple[Layout | None, float, int]:
     """`separate`'s search, which also hands back its failures: (the layout of least total
     overlap found inside `box`, that overlap (0: separated), copy moves made); the layout is
     None when a copy fits the box at no rotation tried, or `should_stop()` came before the
-    overlaps were read. A strike ends after `rounds` rounds without progress."""
+    overlaps were read. A strike ends after `rounds` rounds without progress; the search ends
+    after the round that makes `max_moves` copy moves (None: only when the strikes run out)."""
     layout = layout.copy()
     for c in range(len(inst.copies)):
         rot = current = float(layout.rotation[c])
@@ -497,7 +500,7 @@ def least_overlap(inst: Instance, cache: NFPCache, rotations: RotationProposal, 
         while stale < rounds:
             if best_total <= 0:
                 return best, 0.0, moves
-            if should_stop():
+            if should_stop() or max_moves is not None and moves >= max_moves:
                 return best, best_total, moves
             for c in rng.permutation(ov.colliding()):
                 if not ov.loss.rows[c]:   # freed by an earlier move of this round
@@ -601,12 +604,14 @@ def swap_large(inst: Instance, layout: Layout, boxes: np.ndarray, rng: np.random
 def compress(inst: Instance, cache: NFPCache, rotations: RotationProposal, layout: Layout,
              cost: float, ratio: float, rng: np.random.Generator,
              should_stop: Callable[[], bool], swap: float = 0.0,
-             slice_at: tuple[int, float] | None = None) -> tuple[tuple[Layout, float] | None, int]:
+             slice_at: tuple[int, float] | None = None,
+             max_moves: int | None = None) -> tuple[tuple[Layout, float] | None, int]:
     """Take a slice of `ratio` x the box's extent out of one shrinkable axis at a random
     position (`slice_at`: that axis and the position as a share of the box's extent instead),
     shift the copies whose centre lies beyond it in (with probability `swap`, swap two large
-    copies first), and separate. Returns ((layout, panel cost) or None when it failed or is not
-    cheaper, copy moves made: 0 when there is no pair to separate or no axis can shrink)."""
+    copies first), and separate, giving up after `max_moves` copy moves. Returns ((layout,
+    panel cost) or None when it failed or is not cheaper, copy moves made: 0 when there is no
+    pair to separate or no axis can shrink)."""
     n = len(inst.copies)
     if n < 2:
         return None, 0
@@ -630,7 +635,7 @@ def compress(inst: Instance, cache: NFPCache, rotations: RotationProposal, layou
     if swap > 0 and rng.random() < swap:
         swap_large(inst, out, boxes, rng)
     out.translation[(boxes[:, axis] + boxes[:, 2 + axis]) / 2 > cut, axis] -= delta
-    separated, moves = separate(inst, cache, rotations, out, shrunk, rng, should_stop)
+    separated, moves = separate(inst, cache, rotations, out, shrunk, rng, should_stop, max_moves)
     if separated is None or layout_problems(inst, separated):
         return None, moves
     new_cost = layout_cost(inst, separated)
