@@ -191,6 +191,17 @@ def test_ranking_headroom_abort_oracle_charges_a_failed_compression_one_move(mon
     assert [compress() for _ in range(3)] == [(None, 1), ("step", 12), (None, 0)]
 
 
+def test_stop_headroom_records_each_compressions_rounds_and_scores_a_ranking():
+    headroom = script_module("stop_headroom")
+    runs = headroom.record(load_instance(EXAMPLES / "land4.json"), 0, 400)
+    assert runs and any(sep for sep, _, _ in runs)
+    for sep, ratio, rounds in runs:
+        assert rounds[0, 0] == 0 and (np.diff(rounds[:, 0]) > 0).all() and 0 < ratio < 1
+        assert (rounds[-1, 1] == 0) == sep   # here every separation left a smaller layout
+    y = np.array([0, 0, 1, 1.0])
+    assert headroom.auc(np.array([0.1, 0.2, 0.3, 0.4]), y) == 1.0 and headroom.auc(np.array([0.4, 0.3, 0.2, 0.1]), y) == 0.0
+
+
 def test_ranking_headroom_smoke(tmp_path):
     kits = tmp_path / "tier"
     kits.mkdir()

@@ -76,9 +76,14 @@ def test_a_separation_gives_up_after_max_moves_copy_moves():
                                           lambda: False)
     assert overlap > 0 and unlimited > 4 * len(inst.copies)
     limit = unlimited // 4
+    rounds = []
     _, overlap, moves = least_overlap(inst, cache, rotations, feasible, box, np.random.default_rng(0),
-                                      lambda: False, max_moves=limit)
+                                      lambda: False, max_moves=limit, on_round=lambda *row: rounds.append(row))
     assert overlap > 0 and limit <= moves < limit + len(inst.copies)   # it ends after the round that reaches it
+    # told the start and each round's end: copy moves so far, total overlap, colliding copies
+    made, totals, colliding = np.array(rounds).T
+    assert made[0] == 0 and made[-1] == moves and (np.diff(made) > 0).all()
+    assert totals.min() == pytest.approx(overlap, rel=1e-6) and (colliding >= 2).all()
 
 
 def test_a_copy_move_tries_separator_rotations_other_rotations_a_share_of_the_time():

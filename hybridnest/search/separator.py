@@ -464,12 +464,14 @@ def separate(inst: Instance, cache: NFPCache, rotations: RotationProposal, layou
 
 def least_overlap(inst: Instance, cache: NFPCache, rotations: RotationProposal, layout: Layout,
                   box: np.ndarray, rng: np.random.Generator, should_stop: Callable[[], bool],
-                  rounds: int = SEPARATE_ROUNDS, max_moves: int | None = None) -> tuple[Layout | None, float, int]:
+                  rounds: int = SEPARATE_ROUNDS, max_moves: int | None = None,
+                  on_round: Callable[[int, float, int], None] | None = None) -> tuple[Layout | None, float, int]:
     """`separate`'s search, which also hands back its failures: (the layout of least total
     overlap found inside `box`, that overlap (0: separated), copy moves made); the layout is
     None when a copy fits the box at no rotation tried, or `should_stop()` came before the
     overlaps were read. A strike ends after `rounds` rounds without progress; the search ends
-    after the round that makes `max_moves` copy moves (None: only when the strikes run out)."""
+    after the round that makes `max_moves` copy moves (None: only when the strikes run out).
+    `on_round(copy moves, total overlap, colliding copies)` is told the start and each round's end."""
     layout = layout.copy()
     for c in range(len(inst.copies)):
         rot = current = float(layout.rotation[c])
@@ -493,6 +495,8 @@ def least_overlap(inst: Instance, cache: NFPCache, rotations: RotationProposal, 
         return None, np.inf, 0
     best_total, best, best_loss = ov.total(), ov.layout.copy(), ov.loss.copy()
     moves = strikes = 0
+    if on_round is not None:
+        on_round(0, best_total, len(ov.colliding()))
     # sparrow's Algorithm 9: a strike is `rounds` rounds without progress (an overlap below
     # PROGRESS x the best); a strike that made progress over its start does not count
     while strikes < SEPARATE_STRIKES:
@@ -519,6 +523,8 @@ def least_overlap(inst: Instance, cache: NFPCache, rotations: RotationProposal, 
                 if found is not None:
                     ov.place(c, *found[1:])
             total = ov.total()
+            if on_round is not None:
+                on_round(moves, total, len(ov.colliding()))
             ov.reweigh()
             if total < best_total * (1 - 1e-9):
                 if total < PROGRESS * best_total:
