@@ -33,7 +33,8 @@ draws where the heuristic takes one:
   N times as fast would reach (column `oracle:budget:xN`).
 
 With --configs, a setting of the search's runs as a column of its own at the same fixed moves
-(its no-model control, with no machine-speed noise; a timed race with `hybridnest bench` decides).
+(a decision's no-model control, with no machine-speed noise; a timed race with `hybridnest
+bench` decides; `--decisions ''` for the settings alone).
 
 Its gap is what a perfect, free ranker of that decision's draws would add; where it is below
 issue 20's +0.3 pp, no learned ranking of them can reach the target at any cost. Beside it the
