@@ -33,12 +33,12 @@ sys.path.insert(0, str(ROOT))
 
 from hybridnest.dataset import PolygonDataset  # noqa: E402
 from hybridnest.search import driver, separator  # noqa: E402
+from hybridnest.search.compress_gate import CompressionGate, auc  # noqa: E402
 from hybridnest.search.config import SearchConfig  # noqa: E402
 
 CAPS = (1, 2, 5, 10, 20)         # copy moves per copy
 THRESHOLDS = (0.1, 0.2, 0.3)     # stop when the predicted chance of success is below this
 TREND = 3                        # rounds back the trend feature looks
-L2 = 1e-2                        # the logistic regression's ridge
 
 
 def record(inst, seed: int, moves: int) -> list[tuple[bool, float, np.ndarray]]:
@@ -73,29 +73,6 @@ def features(rounds: np.ndarray, at: int, ratio: float, copies: int) -> list[flo
     tiny = 1e-12 * start
     return [np.log((now + tiny) / start), np.log((least + tiny) / start), rounds[at, 2] / copies, since,
             np.log((now + tiny) / (back + tiny)), np.log(ratio), np.log(copies)]
-
-
-def logistic(x: np.ndarray, y: np.ndarray):
-    """A ridge logistic regression fitted by Newton's method; returns the predictor."""
-    mu, sd = x.mean(axis=0), x.std(axis=0) + 1e-9
-
-    def design(x):
-        return np.c_[(x - mu) / sd, np.ones(len(x))]
-
-    z, w = design(x), np.zeros(x.shape[1] + 1)
-    for _ in range(50):
-        p = 1 / (1 + np.exp(-z @ w))
-        grad = z.T @ (p - y) / len(y) + L2 * w
-        hess = (z * (p * (1 - p))[:, None]).T @ z / len(y) + L2 * np.eye(len(w))
-        w -= np.linalg.solve(hess, grad)
-    return lambda x: 1 / (1 + np.exp(-design(x) @ w))
-
-
-def auc(p: np.ndarray, y: np.ndarray) -> float:
-    ranks = np.empty(len(p))
-    ranks[np.argsort(p)] = np.arange(len(p))
-    pos = y == 1
-    return float((ranks[pos].mean() - (pos.sum() - 1) / 2) / (~pos).sum())
 
 
 def main() -> None:
@@ -139,7 +116,7 @@ def main() -> None:
         rest = np.array([r[3] for r in rows])
         p = np.zeros(len(rows))
         for kit in np.unique(kits):
-            p[kits == kit] = logistic(x[kits != kit], y[kits != kit])(x[kits == kit])
+            p[kits == kit] = CompressionGate.fit(x[kits != kit], y[kits != kit]).chance(x[kits == kit])
         cells = [f"{((p < t) & (y == 1)).sum() / ok.sum():.1%}, {rest[p < t].sum() / made.sum():.1%}"
                  for t in THRESHOLDS]
         print(f"| {check:g} | {len(rows)} | {y.mean():.1%} | {auc(p, y):.2f} | " + " | ".join(cells) + " |")

@@ -11,10 +11,12 @@ import numpy as np
 import pytest
 
 from conftest import EXAMPLES, ROOT, script_module
+from test_dataset import synthetic_npz
 from hybridnest import bench, load_instance
 from hybridnest.construct import construct
 from hybridnest.layout import layout_cost
 from hybridnest.nfp_cache import NFPCache
+from hybridnest.search.compress_gate import FEATURES, CompressionGate
 from hybridnest.search.config import SearchConfig
 from hybridnest.search.proposals import RotationProposal
 
@@ -191,15 +193,23 @@ def test_ranking_headroom_abort_oracle_charges_a_failed_compression_one_move(mon
     assert [compress() for _ in range(3)] == [(None, 1), ("step", 12), (None, 0)]
 
 
-def test_stop_headroom_records_each_compressions_rounds_and_scores_a_ranking():
+def test_stop_headroom_records_each_compressions_rounds():
     headroom = script_module("stop_headroom")
     runs = headroom.record(load_instance(EXAMPLES / "land4.json"), 0, 400)
     assert runs and any(sep for sep, _, _ in runs)
     for sep, ratio, rounds in runs:
         assert rounds[0, 0] == 0 and (np.diff(rounds[:, 0]) > 0).all() and 0 < ratio < 1
         assert (rounds[-1, 1] == 0) == sep   # here every separation left a smaller layout
-    y = np.array([0, 0, 1, 1.0])
-    assert headroom.auc(np.array([0.1, 0.2, 0.3, 0.4]), y) == 1.0 and headroom.auc(np.array([0.4, 0.3, 0.2, 0.1]), y) == 0.0
+
+
+def test_train_compress_gate_smoke(tmp_path):
+    out = tmp_path / "gate.json"
+    p = subprocess.run([sys.executable, str(ROOT / "scripts" / "train_compress_gate.py"), str(synthetic_npz(tmp_path)),
+                        "--kits", "3x2",
+                        "--per-spec", "2", "--moves", "400", "--jobs", "1", "--out", str(out)],
+                       capture_output=True, text=True)
+    assert p.returncode == 0, p.stderr
+    assert "| 3x2 |" in p.stdout and CompressionGate.load(out).weights.shape == (len(FEATURES),)
 
 
 def test_ranking_headroom_smoke(tmp_path):

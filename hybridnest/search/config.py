@@ -43,6 +43,9 @@ class SearchConfig:
     compress_swap: float = 0.0      # compressions that first swap two large copies (lost on P8 at 0.3)
     compress_moves: float = 0.0     # a compression gives up after this many copy moves per copy (0: only when
                                     # the separator's strikes run out, which is most of its moves)
+    compress_gate: float = 0.0      # try only slices whose learned chance to separate reaches this
+                                    # (search/compress_gate.py; the episode relocates when none of a few
+                                    # does); 0: every slice drawn
     separator_rotations: int = 1    # a separator's copy move that tries another rotation (ROTATE_SHARE of them, on
                                     # items of many angles: separator.py) tries this many drawn, the least overlap kept
     pose_rotations: int = 3         # a separator's pose search spreads its samples over the copy's rotation and
@@ -129,6 +132,8 @@ class SearchConfig:
             raise ValueError("prior_angles and edge_rotation must be in [0, 1], edge_count >= 1")
         if not 0 <= cfg.reshape_share <= 1 or cfg.reshape_max < 1 or cfg.reshape_slack < 0:
             raise ValueError("reshape_share must be in [0, 1], reshape_max >= 1 and reshape_slack >= 0")
+        if not 0 <= cfg.compress_gate < 1:
+            raise ValueError(f"compress_gate must be in [0, 1), got {cfg.compress_gate!r}")
         if cfg.compress_moves < 0:
             raise ValueError(f"compress_moves must be >= 0 (0: no limit), got {cfg.compress_moves!r}")
         if cfg.prior_temperature < 0:

@@ -6,7 +6,9 @@ constructive layout, and runs until `episode_patience` moves in a row found no b
 moves; benchmarks/README.md). It applies relocate and ruin-and-recreate moves, accepting those that do
 not raise the panel cost, and compressions (hybridnest/search/separator.py: shrink the box, resolve the
 overlaps) for a share of the time, kept when they succeed: a memetic mix, relocation explores
-structures and compression tightens each episode's. On a kit of a few parts an episode that
+structures and compression tightens each episode's. A slice whose learned chance to separate is
+below `compress_gate` is redrawn (hybridnest/search/compress_gate.py): failures run their
+separation to the last strike, most of the compression moves. On a kit of a few parts an episode that
 went stale goes on once more from its best put in a box of another aspect (`reshape_share`,
 separator.reshape): compression only tightens the box shape an episode settled in. With a
 policy (`SearchConfig.policy`), `policy_episodes` episodes advance in lock-step and a share of
@@ -38,6 +40,7 @@ from hybridnest.layout import Layout, bounding_box, layout_cost
 from hybridnest.nfp_cache import NFPCache
 from hybridnest.verify import layout_problems
 
+from .compress_gate import CompressionGate, Record, features
 from .config import SearchConfig
 from .elite_buffer import EliteBuffer
 from .policy_proposals import PriorReading
@@ -46,6 +49,7 @@ from .separator import compress, draw_slice, reshape, shrinkable_axes
 from .strip import StripExplorer, compression_step, explore_strip
 
 COMPRESS_RANGE = 20.0   # compression slices are log-uniform in [compress_ratio / 20, compress_ratio]
+GATE_DRAWS = 4          # slices drawn for the compression gate before an episode relocates instead
 STEP_WEIGHT = 0.2       # a worker expects its next step to take the running mean of its steps' times
 LATTICE_SHARE = 0.25    # a lattice start gives up after this share of the budget (its cells so far are kept)
 
@@ -69,11 +73,14 @@ class Hooks:
     """How a worker talks to the world: `should_stop()` polled every move; `on_tick(result)`
     called about every `SearchConfig.share_every_s`, returning elites from other workers;
     `inference`: the policy server's endpoint, when one serves this worker; `reserve_s()`: how
-    long before the deadline to stop, for what happens after (handing out the best layout)."""
+    long before the deadline to stop, for what happens after (handing out the best layout);
+    `on_compression(features, separated, copy moves)`: each compression with overlaps to
+    separate, its compress_gate.features (what scripts/train_compress_gate.py fits)."""
     should_stop: Callable[[], bool] = lambda: False
     on_tick: Callable[[WorkerResult], list] = lambda r: []
     inference: object | None = None
     reserve_s: Callable[[], float] = lambda: 0.0
+    on_compression: Callable[[np.ndarray, bool, int], None] = lambda x, separated, moves: None
 
 
 @dataclass
@@ -268,6 +275,19 @@ def run_worker(inst: Instance, seed: int, worker: int, budget_s: float | None, m
     # its attempts are slow, so the relocations in between do not use up the episode's patience
     strip_mode = inst.panel.height is not None and cfg.compress_share > 0
     share = cfg.strip_share if strip_mode else cfg.compress_share
+    gate = CompressionGate.load() if cfg.compress_gate > 0 else None
+    record = Record()
+
+    def slice_ratio(ep: Episode) -> tuple[float, np.ndarray] | None:
+        """A compression's slice (log-uniform below compress_ratio, x the box) and its gate
+        features; with the gate, the first of GATE_DRAWS whose chance to separate reaches
+        compress_gate, None when none does."""
+        for _ in range(GATE_DRAWS if gate is not None else 1):
+            ratio = cfg.compress_ratio * COMPRESS_RANGE ** -rng.random()
+            x = features(total / ep.cost, res.occupancy, ratio, len(inst.copies), record.share)
+            if gate is None or gate.chance(x) >= cfg.compress_gate:
+                return ratio, x
+        return None
 
     def wants_compression(ep: Episode) -> bool:
         """Compress while compressions took less than their share: of the time, or of the moves
@@ -323,7 +343,7 @@ def run_worker(inst: Instance, seed: int, worker: int, budget_s: float | None, m
                 rotations.prior = ep.prior
             if e in proposals:
                 name, step = "policy", policy_step(ep, proposals[e])
-            elif wants_compression(ep):
+            elif wants_compression(ep) and (strip_mode or (drawn := slice_ratio(ep)) is not None):
                 name, started = "compress", time.perf_counter()
                 if strip_mode:   # one exploration trajectory per episode
                     if ep.strip is None or ep.cost < ep.strip.cost * (1 - 1e-12):
@@ -333,12 +353,14 @@ def run_worker(inst: Instance, seed: int, worker: int, budget_s: float | None, m
                     step, made = explore_strip(inst, cache, rotations, ep.strip, rng, out_of_budget,
                                                cfg.strip_rounds, **phase)
                 else:   # shrink the episode's box by a slice, separate
-                    ratio = cfg.compress_ratio * COMPRESS_RANGE ** -rng.random()
-                    cut = slice_of(ep)
+                    (ratio, x), cut = drawn, slice_of(ep)
                     step, made = compress(inst, cache, rotations, ep.layout, ep.cost, ratio, rng, out_of_budget,
                                           cfg.compress_swap, cut, compress_moves)
                     if cut is not None:
                         ep.axis_record[cut[0]] += (step is not None, 1)
+                    if made > 0:
+                        record.add(step is not None)
+                        hooks.on_compression(x, step is not None, made)
                 spent["s"] += time.perf_counter() - started
                 spent["moves"] += made
                 if made == 0:

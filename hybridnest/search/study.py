@@ -47,6 +47,7 @@ def suggest(trial: optuna.Trial, base: SearchConfig) -> SearchConfig:
         compress_ratio=trial.suggest_float("compress_ratio", 5e-4, 0.05, log=True),
         compress_swap=trial.suggest_float("compress_swap", 0.0, 0.5),
         compress_moves=trial.suggest_categorical("compress_moves", [0.0, 1.0, 2.0, 5.0, 10.0]),
+        compress_gate=trial.suggest_float("compress_gate", 0.0, 0.5),
         separator_rotations=trial.suggest_int("separator_rotations", 1, 8, log=True),
         reshape_share=trial.suggest_float("reshape_share", 0.0, 1.0),
         reshape_max=trial.suggest_float("reshape_max", 1.2, 4.0, log=True),
