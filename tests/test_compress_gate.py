@@ -53,16 +53,17 @@ def test_the_shipped_gate_judges_larger_slices_of_denser_layouts_less_likely_to_
     assert (np.diff(by_ratio) < 0).all() and (np.diff(by_density) < 0).all()
 
 
-def test_the_driver_reports_its_compressions_and_a_closed_gate_tries_none(monkeypatch):
+def test_the_driver_reports_its_compressions_and_a_closed_gate_tries_none(tmp_path):
     inst = load_instance(EXAMPLES / "land4.json")
     seen = []
     hooks = driver.Hooks(on_compression=lambda x, separated, moves: seen.append((x, separated, moves)))
     driver.run_worker(inst, 0, 0, None, 600, SearchConfig(), hooks=hooks)
     assert seen and all(len(x) == len(FEATURES) and moves > 0 for x, _, moves in seen)
-    closed = CompressionGate(np.zeros(len(FEATURES)), np.ones(len(FEATURES)), np.zeros(len(FEATURES)), -50.0)
-    monkeypatch.setattr(driver.CompressionGate, "load", classmethod(lambda cls, path=None: closed))
+    closed = tmp_path / "closed.json"   # a chance of e^-50 for every slice
+    CompressionGate(np.zeros(len(FEATURES)), np.ones(len(FEATURES)), np.zeros(len(FEATURES)), -50.0).save(closed)
     seen.clear()
-    res = driver.run_worker(inst, 0, 0, None, 600, SearchConfig(compress_gate=0.2), hooks=hooks)
+    res = driver.run_worker(inst, 0, 0, None, 600, SearchConfig(compress_gate=0.2, compress_gate_file=str(closed)),
+                            hooks=hooks)
     assert seen == [] and res.moves == 600 and layout_problems(inst, res.layout) == []
 
 

@@ -46,6 +46,7 @@ class SearchConfig:
     compress_gate: float = 0.0      # try only slices whose learned chance to separate reaches this
                                     # (search/compress_gate.py; the episode relocates when none of a few
                                     # does); 0: every slice drawn
+    compress_gate_file: str | None = None   # the gate's fit (scripts/train_compress_gate.py); None: the shipped
     separator_rotations: int = 1    # a separator's copy move that tries another rotation (ROTATE_SHARE of them, on
                                     # items of many angles: separator.py) tries this many drawn, the least overlap kept
     pose_rotations: int = 3         # a separator's pose search spreads its samples over the copy's rotation and

@@ -40,7 +40,7 @@ from hybridnest.layout import Layout, bounding_box, layout_cost
 from hybridnest.nfp_cache import NFPCache
 from hybridnest.verify import layout_problems
 
-from .compress_gate import CompressionGate, Record, features
+from .compress_gate import SHIPPED, CompressionGate, Record, features
 from .config import SearchConfig
 from .elite_buffer import EliteBuffer
 from .policy_proposals import PriorReading
@@ -275,7 +275,7 @@ def run_worker(inst: Instance, seed: int, worker: int, budget_s: float | None, m
     # its attempts are slow, so the relocations in between do not use up the episode's patience
     strip_mode = inst.panel.height is not None and cfg.compress_share > 0
     share = cfg.strip_share if strip_mode else cfg.compress_share
-    gate = CompressionGate.load() if cfg.compress_gate > 0 else None
+    gate = CompressionGate.load(cfg.compress_gate_file or SHIPPED) if cfg.compress_gate > 0 else None
     record = Record()
 
     def slice_ratio(ep: Episode) -> tuple[float, np.ndarray] | None:
