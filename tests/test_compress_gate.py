@@ -67,7 +67,7 @@ def test_the_driver_reports_its_compressions_and_a_closed_gate_tries_none(tmp_pa
     assert seen == [] and res.moves == 600 and layout_problems(inst, res.layout) == []
 
 
-@pytest.mark.parametrize("bad", [-0.1, 1.0])
-def test_compress_gate_is_a_chance_below_one(bad):
+@pytest.mark.parametrize("bad", [{"compress_gate": -0.1}, {"compress_gate": 1.0}, {"compress_gate_file": "no/such.json"}])
+def test_compress_gate_is_a_chance_below_one_from_a_file_that_exists(bad):
     with pytest.raises(ValueError, match="compress_gate"):
-        SearchConfig.from_dict({"compress_gate": bad})
+        SearchConfig.from_dict(bad)

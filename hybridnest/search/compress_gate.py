@@ -8,7 +8,10 @@ make it, against the worker's best, and how the worker's last compressions went.
 regression on these (`features`), fitted on the plain search's own compressions on
 training-split kits (scripts/train_compress_gate.py), tells a slice's chance of separating;
 the driver redraws a slice judged below `SearchConfig.compress_gate` and relocates instead when
-none of a few passes, so the compression moves go to slices that can pay.
+none of a few passes, so the compression moves go to slices that can pay. Measured, it does
+not: the failures it can tell are few where the successes are, and the slices it redraws were
+mostly going to separate (P8 at 20 s x 2 seeds -0.23 ± 0.19 pp; hybridnest/policy/checkpoints/README.md),
+so it is off by default.
 """
 
 from __future__ import annotations

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 from dataclasses import asdict, dataclass, fields
+from pathlib import Path
 
 # the separator's pose search takes its rotations' packs as a tuple of this length (one compiled kernel)
 POSE_ROTATIONS_MAX = 8
@@ -135,6 +136,8 @@ class SearchConfig:
             raise ValueError("reshape_share must be in [0, 1], reshape_max >= 1 and reshape_slack >= 0")
         if not 0 <= cfg.compress_gate < 1:
             raise ValueError(f"compress_gate must be in [0, 1), got {cfg.compress_gate!r}")
+        if cfg.compress_gate_file is not None and not Path(cfg.compress_gate_file).is_file():
+            raise ValueError(f"compress_gate_file {cfg.compress_gate_file!r} is not a file")
         if cfg.compress_moves < 0:
             raise ValueError(f"compress_moves must be >= 0 (0: no limit), got {cfg.compress_moves!r}")
         if cfg.prior_temperature < 0:
