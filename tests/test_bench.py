@@ -205,8 +205,7 @@ def test_stop_headroom_records_each_compressions_rounds():
 def test_train_compress_gate_smoke(tmp_path):
     out = tmp_path / "gate.json"
     p = subprocess.run([sys.executable, str(ROOT / "scripts" / "train_compress_gate.py"), str(synthetic_npz(tmp_path)),
-                        "--kits", "3x2",
-                        "--per-spec", "2", "--moves", "400", "--jobs", "1", "--out", str(out)],
+                        "--kits", "3x2", "--per-spec", "2", "--moves", "400", "--jobs", "1", "--out", str(out)],
                        capture_output=True, text=True)
     assert p.returncode == 0, p.stderr
     assert "| 3x2 |" in p.stdout and CompressionGate.load(out).weights.shape == (len(FEATURES),)

@@ -6,9 +6,10 @@ constructive layout, and runs until `episode_patience` moves in a row found no b
 moves; benchmarks/README.md). It applies relocate and ruin-and-recreate moves, accepting those that do
 not raise the panel cost, and compressions (hybridnest/search/separator.py: shrink the box, resolve the
 overlaps) for a share of the time, kept when they succeed: a memetic mix, relocation explores
-structures and compression tightens each episode's. A slice whose learned chance to separate is
-below `compress_gate` is redrawn (hybridnest/search/compress_gate.py): failures run their
-separation to the last strike, most of the compression moves. On a kit of a few parts an episode that
+structures and compression tightens each episode's. With `compress_gate` (off by default: it
+lost at equal time) a slice whose learned chance to separate is below it is redrawn
+(hybridnest/search/compress_gate.py): failures run their separation to the last strike, most
+of the compression moves. On a kit of a few parts an episode that
 went stale goes on once more from its best put in a box of another aspect (`reshape_share`,
 separator.reshape): compression only tightens the box shape an episode settled in. With a
 policy (`SearchConfig.policy`), `policy_episodes` episodes advance in lock-step and a share of
