@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import json
 import math
+import zlib
 from functools import cached_property
 from dataclasses import dataclass, field, replace
 from pathlib import Path
@@ -80,6 +81,18 @@ class Instance:
     def box_memo(self) -> dict[tuple[int, float], np.ndarray]:
         """layout.rotated_box's memo: (item, rotation) -> the turned outline's box."""
         return {}
+
+    @cached_property
+    def fingerprint(self) -> int:
+        """A stable 32-bit digest of the items' geometry and quantities: the search seeds each
+        kit's random stream with it, so a seed's luck is not one stream shared by every kit of a
+        benchmark (hybridnest/policy/checkpoints/README.md, "The seed, above all")."""
+        digest = 0
+        for it in self.items:
+            for ring in it.rings:
+                digest = zlib.crc32(np.ascontiguousarray(ring, dtype=np.float64).tobytes(), digest)
+            digest = zlib.crc32(str(it.quantity).encode(), digest)
+        return digest
 
     @cached_property
     def item_diameters(self) -> np.ndarray:

@@ -43,6 +43,16 @@ def test_orientation_and_closing_point_normalised():
     assert inst.items[0].area == pytest.approx(100.0) and len(inst.items[0].outline) == 4
 
 
+def test_fingerprint_is_the_kit_not_the_file():
+    """The search seeds each kit's random stream with it: the same kit read twice (or from its
+    own dict) draws the same stream, another quantity or outline another."""
+    inst = load_instance(EXAMPLES / "holes.json")
+    assert load_instance(instance_to_dict(inst)).fingerprint == inst.fingerprint
+    more = load_instance({"items": [{"outline": SQ, "quantity": 2}]})
+    assert more.fingerprint != load_instance({"items": [{"outline": SQ}]}).fingerprint
+    assert more.fingerprint != inst.fingerprint
+
+
 def test_solution_round_trip():
     inst = load_instance(EXAMPLES / "quantities-spacing.json")
     n = len(inst.copies)

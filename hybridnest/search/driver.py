@@ -108,7 +108,7 @@ def run_worker(inst: Instance, seed: int, worker: int, budget_s: float | None, m
     hooks = hooks or Hooks()
     t0 = time.perf_counter()
     deadline = None if budget_s is None else t0 + budget_s
-    rng = np.random.default_rng([seed, worker])
+    rng = np.random.default_rng([seed, worker, inst.fingerprint])
     cache = NFPCache(inst)
     rotations = RotationProposal(inst, cfg)
     elite = EliteBuffer(cfg.elite_fraction, cfg.elite_min)
