@@ -124,17 +124,19 @@ def _train_overrides(path: str | None) -> dict:
 
 def _cmd_solve(args) -> int:
     from .api import solve
-    from .search.warmup import ensure_compiled
+    from .search.warmup import ensure_compiled, needs_compiling
     from .solution import load_solution
 
     budget = parse_budget(args.budget)
     progress = Progress(None if args.moves is not None else budget, args.quiet)
     # the budget counts from the command's start (imports and loading included), but not the
-    # kernels' one-time compile of a fresh install, which runs first and says so: reading the kit
-    # runs kernels too (a fresh install's first 10 s solve spent its whole budget compiling them there)
-    progress.t0 = command_started() + ensure_compiled(progress.note)
+    # kernels' one-time compile of a fresh install, which says so once the input has been read
+    # (bad input stays a one-line error): reading the kit runs kernels too, so on a cold cache
+    # the reading is not counted either (a fresh install's first 10 s solve spent its whole
+    # budget compiling them there)
+    cold = needs_compiling()
+    read_from = time.perf_counter()
     inst = _instance(args)
-    warm = load_solution(inst, args.warm_start) if args.warm_start else None
     cfg = _search_config(args.config)
     if args.workers is not None and args.workers < 1:
         raise InputError("--workers: must be >= 1")
@@ -143,6 +145,9 @@ def _cmd_solve(args) -> int:
     out = Path(args.out) if args.out else Path(f"{inst.name}.solution.json")
     if out.suffix != ".json":
         raise InputError(f"--out: {out}: expected a .json file name")
+    read_s = time.perf_counter() - read_from if cold else 0.0
+    progress.t0 = command_started() + read_s + ensure_compiled(progress.note)
+    warm = load_solution(inst, args.warm_start) if args.warm_start else None
     out.parent.mkdir(parents=True, exist_ok=True)
     stop = threading.Event()
     got = []

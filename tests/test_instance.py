@@ -1,6 +1,7 @@
 """Instance and solution I/O: both JSON dialects, round trips, one test per bad-input class."""
 
 import json
+import os
 import subprocess
 import sys
 
@@ -91,6 +92,22 @@ def test_bad_input_is_one_line_exit_2(tmp_path, case):
     lines = r.stderr.strip().splitlines()
     assert len(lines) == 1 and lines[0].startswith(f"hybridnest: error: {p}:"), r.stderr
     assert "Traceback" not in r.stderr
+
+
+def test_bad_input_is_one_line_on_a_cold_kernel_cache(tmp_path):
+    """A fresh install's first run compiles the kernels and says so, but only once the input
+    has been read: bad input stays one line there too (an empty NUMBA_CACHE_DIR is that install;
+    reading an outline runs a kernel, so the self-crossing check compiles one first)."""
+    env = {**os.environ, "NUMBA_CACHE_DIR": str(tmp_path / "numba")}
+    cold = subprocess.run([sys.executable, "-c", "from hybridnest.search.warmup import needs_compiling; "
+                           "print(needs_compiling())"], capture_output=True, text=True, env=env, timeout=120)
+    assert cold.stdout.strip() == "True", cold.stderr
+    p = tmp_path / "self-intersection.json"
+    p.write_text(json.dumps(BAD["self-intersection"]))
+    r = subprocess.run([sys.executable, "-m", "hybridnest", "solve", str(p), "--moves", "1"],
+                       capture_output=True, text=True, env=env, timeout=300)
+    assert r.returncode == 2 and len(r.stderr.strip().splitlines()) == 1, r.stderr
+    assert r.stderr.startswith(f"hybridnest: error: {p}:")
 
 
 def test_self_intersection_says_where():
