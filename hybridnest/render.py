@@ -29,10 +29,12 @@ def layout_svg(inst: Instance, layout: Layout, px: float = 800.0, physical: bool
 
     title = f"{inst.name}: {w:.4g} x {h:.4g} {inst.units}".rstrip() + f", occupancy {occupancy(inst, layout):.2%}"
     sw = max(w, h) / 500
+    # the title's glyphs average up to about 0.62 em: on a tall, narrow layout it would run past the drawing
+    font = min(pad * 0.6, (w + pad) / (0.62 * len(title)))
     out = [f'<svg xmlns="http://www.w3.org/2000/svg" {size} '
            f'viewBox="{x0 - pad} {-(y1 + pad)} {w + 2 * pad} {h + 2 * pad}">',
            f"<title>{escape(title)}</title>",
-           f'<text x="{x0}" y="{-(y1 + pad * 0.3)}" font-size="{pad * 0.6}" font-family="sans-serif">{escape(title)}</text>',
+           f'<text x="{x0}" y="{-(y1 + pad * 0.3)}" font-size="{font:.6g}" font-family="sans-serif">{escape(title)}</text>',
            f'<rect x="{x0}" y="{-y1}" width="{w}" height="{h}" fill="none" stroke="#444" stroke-width="{sw}" stroke-dasharray="{4 * sw}"/>']
     for c, k in enumerate(inst.copies):
         d = " ".join("M " + " L ".join(f"{x:.9g} {-y:.9g}" for x, y in ring.tolist()) + " Z"
