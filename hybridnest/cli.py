@@ -145,8 +145,9 @@ def _cmd_solve(args) -> int:
     out = Path(args.out) if args.out else Path(f"{inst.name}.solution.json")
     if out.suffix != ".json":
         raise InputError(f"--out: {out}: expected a .json file name")
-    read_s = time.perf_counter() - read_from if cold else 0.0
-    progress.t0 = command_started() + read_s + ensure_compiled(progress.note)
+    # warm before the reading, warm after it: only a cold cache is asked again and compiled
+    compile_s = time.perf_counter() - read_from + ensure_compiled(progress.note) if cold else 0.0
+    progress.t0 = command_started() + compile_s
     warm = load_solution(inst, args.warm_start) if args.warm_start else None
     out.parent.mkdir(parents=True, exist_ok=True)
     stop = threading.Event()

@@ -15,6 +15,7 @@ def _colour(k: int) -> str:
 
 
 PHYSICAL_UNITS = {"mm", "cm", "in"}   # SVG length units a CAD tool reads as real sizes
+TITLE_EM = 0.62   # the title's glyphs average up to about this many em in the usual sans-serif fonts
 
 
 def layout_svg(inst: Instance, layout: Layout, px: float = 800.0, physical: bool = False) -> str:
@@ -29,8 +30,7 @@ def layout_svg(inst: Instance, layout: Layout, px: float = 800.0, physical: bool
 
     title = f"{inst.name}: {w:.4g} x {h:.4g} {inst.units}".rstrip() + f", occupancy {occupancy(inst, layout):.2%}"
     sw = max(w, h) / 500
-    # the title's glyphs average up to about 0.62 em: on a tall, narrow layout it would run past the drawing
-    font = min(pad * 0.6, (w + pad) / (0.62 * len(title)))
+    font = min(pad * 0.6, (w + pad) / (TITLE_EM * len(title)))   # a narrow layout's title stays inside it
     out = [f'<svg xmlns="http://www.w3.org/2000/svg" {size} '
            f'viewBox="{x0 - pad} {-(y1 + pad)} {w + 2 * pad} {h + 2 * pad}">',
            f"<title>{escape(title)}</title>",

@@ -21,9 +21,9 @@ from pathlib import Path
 import numpy as np
 
 
-def occupancy_table(paths: list[Path], solver: str) -> tuple[list[str], list[int], np.ndarray]:
-    """kits, seeds and their occupancies (%), NaN where a kit lacks a seed; every kit and seed
-    of the column's valid rows (a later row of the same kit and seed wins)."""
+def occupancy_table(paths: list[Path], solver: str) -> tuple[list[int], np.ndarray]:
+    """The seeds and a kits x seeds table of occupancies (%), NaN where a kit lacks a seed; every
+    kit and seed of the column's valid rows (a later row of the same kit and seed wins)."""
     occ: dict[tuple[str, int], float] = {}
     for path in paths:
         for row in csv.DictReader(path.open()):
@@ -31,7 +31,7 @@ def occupancy_table(paths: list[Path], solver: str) -> tuple[list[str], list[int
                 occ[row["kit"], int(row["seed"])] = 100 * float(row["occupancy"])
     kits, seeds = sorted({k for k, _ in occ}), sorted({s for _, s in occ})
     table = np.array([[occ.get((k, s), np.nan) for s in seeds] for k in kits])
-    return kits, seeds, table
+    return seeds, table
 
 
 def main() -> None:
@@ -39,7 +39,7 @@ def main() -> None:
     ap.add_argument("csv", type=Path, nargs="+")
     ap.add_argument("--solver", default="hybridnest", help="the solver column to read")
     args = ap.parse_args()
-    kits, seeds, table = occupancy_table(args.csv, args.solver)
+    seeds, table = occupancy_table(args.csv, args.solver)
     table = table[~np.isnan(table).any(axis=1)]   # the kits run at every seed
     n = len(table)
     if n < 2 or len(seeds) < 2:
