@@ -65,7 +65,10 @@ def solve(instance: Instance | str | Path | dict, budget: float = 60.0, seed: in
     on_progress(best_occupancy, moves) is called about twice a second; setting `stop` ends the
     search within a move and still returns the best layout. policy: a checkpoint path, "auto"
     (the shipped checkpoint for the kit size when it is known to help, else none) or
-    "none"/None (heuristic proposals only); overrides `config.policy`.
+    "none"/None (heuristic proposals only); overrides `config.policy`. warm_start: a valid layout
+    of this kit (a `Solution` or its JSON file) the search starts from and never ends below; one
+    with overlaps, a breach of spacing or panel, or a rotation an item does not allow raises
+    InputError.
     """
     from hybridnest.search.config import SearchConfig
     from hybridnest.search.warmup import ensure_compiled
@@ -73,8 +76,11 @@ def solve(instance: Instance | str | Path | dict, budget: float = 60.0, seed: in
 
     started = (time.monotonic() if started is None else started) + ensure_compiled(on_status)
     inst = instance if isinstance(instance, Instance) else load_instance(instance)
-    if isinstance(warm_start, (str, Path)):
-        warm_start = load_solution(inst, warm_start)
+    if warm_start is not None:
+        where = str(warm_start) if isinstance(warm_start, (str, Path)) else "warm start"
+        if isinstance(warm_start, (str, Path)):
+            warm_start = load_solution(inst, warm_start)
+        _check_warm_start(inst, warm_start, where)
     cfg = config if isinstance(config, SearchConfig) else SearchConfig.from_dict(config or {})
     if policy is not None:
         cfg = replace(cfg, policy=resolve_policy(inst, policy))
@@ -104,6 +110,19 @@ def solve(instance: Instance | str | Path | dict, budget: float = 60.0, seed: in
         write_atomic(out, sol.to_json())
         write_atomic(Path(out).with_suffix(".svg"), sol.to_svg())
     return sol
+
+
+def _check_warm_start(inst: Instance, warm: Solution, where: str) -> None:
+    """A warm start is a valid layout of this kit, or an InputError saying what is wrong with it:
+    the search keeps it as its first best layout."""
+    from .verify import layout_problems
+
+    if len(warm.layout.rotation) != len(inst.copies):
+        raise InputError(f"{where}: {len(warm.layout.rotation)} placements, the kit has {len(inst.copies)} copies")
+    problems = layout_problems(inst, warm.layout)
+    if problems:
+        more = f" (and {len(problems) - 1} more)" if len(problems) > 1 else ""
+        raise InputError(f"{where}: not a valid layout of this kit: {problems[0]}{more}")
 
 
 def _history(results: list, started_at: float) -> list[list[float]]:

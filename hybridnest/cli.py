@@ -145,10 +145,11 @@ def _cmd_solve(args) -> int:
     out = Path(args.out) if args.out else Path(f"{inst.name}.solution.json")
     if out.suffix != ".json":
         raise InputError(f"--out: {out}: expected a .json file name")
+    if args.warm_start:
+        load_solution(inst, args.warm_start)  # a malformed file is told before the compile note
     # warm before the reading, warm after it: only a cold cache is asked again and compiled
     compile_s = time.perf_counter() - read_from + ensure_compiled(progress.note) if cold else 0.0
     progress.t0 = command_started() + compile_s
-    warm = load_solution(inst, args.warm_start) if args.warm_start else None
     out.parent.mkdir(parents=True, exist_ok=True)
     stop = threading.Event()
     got = []
@@ -160,7 +161,7 @@ def _cmd_solve(args) -> int:
     signal.signal(signal.SIGINT, on_signal)
     signal.signal(signal.SIGTERM, on_signal)
     sol = solve(inst, budget=budget - EXIT_RESERVE_S, seed=args.seed, workers=args.workers, moves=args.moves,
-                warm_start=warm, config=cfg, out=out, on_progress=progress, stop=stop, policy=args.policy,
+                warm_start=args.warm_start, config=cfg, out=out, on_progress=progress, stop=stop, policy=args.policy,
                 started=progress.t0)
     progress.close()
     if not args.quiet:

@@ -66,6 +66,9 @@ BOX_MEMO = 100_000
 # The verifier accepts a spacing shortfall of at most this (relative) amount: float round-off.
 VERIFY_TOLERANCE = 1e-9
 
+# A copy's rotation is one its item's list allows when it lies within this many degrees of one.
+ROTATION_TOLERANCE = 1e-6
+
 # Occupancy values in reports are rounded to this many decimals.
 OCCUPANCY_DECIMALS = 6
 

@@ -14,7 +14,7 @@ import math
 import numba
 import numpy as np
 
-from .constants import VERIFY_TOLERANCE
+from .constants import ROTATION_TOLERANCE, VERIFY_TOLERANCE
 from .geometry import _segments_cross, packed_rings, rotate
 from .instance import Instance
 from .layout import Layout, copy_boxes, placed_rings
@@ -258,13 +258,14 @@ def placement_problem(inst: Instance, layout: Layout, c: int, rot: float, t: np.
 
 
 def layout_problems(inst: Instance, layout: Layout) -> list[str]:
-    """Every overlap or spacing breach between copies, and a layout too large for the panel, as
-    readable lines (empty: valid)."""
+    """Every rotation an item's list does not allow, overlap or spacing breach between copies,
+    and a layout too large for the panel, as readable lines (empty: valid)."""
     tol = VERIFY_TOLERANCE * inst.length_scale
     boxes = copy_boxes(inst, layout)
     rings = [placed_rings(inst, layout, c) for c in range(len(boxes))]
     names = [f"{inst.items[k].id}#{n}" for k, n in _copy_numbers(inst)]
-    out = []
+    out = [f"{names[c]}: rotation {float(layout.rotation[c]):.9g} is not among its allowed rotations"
+           for c in _disallowed_rotations(inst, layout)]
     for i, j in box_pairs(boxes, inst.spacing).tolist():
         why = pair_problem(rings[i], rings[j], inst.spacing, tol)
         if why:
@@ -275,6 +276,18 @@ def layout_problems(inst: Instance, layout: Layout) -> list[str]:
         if not fits(inst.panel, inst.margin, w, h, inst.length_scale):
             room_w, room_h = inst.panel.room(inst.margin)
             out.append(f"the layout ({w:.9g} x {h:.9g}) exceeds the panel's room ({room_w:.9g} x {room_h:.9g})")
+    return out
+
+
+def _disallowed_rotations(inst: Instance, layout: Layout) -> list[int]:
+    """The copies of items with a list of rotations (free ones may take any angle) whose rotation
+    is none of them (mod 360, within ROTATION_TOLERANCE degrees)."""
+    out = []
+    for c, k in enumerate(inst.copies):
+        if inst.items[k].rotations is not None:
+            off = (float(layout.rotation[c]) - inst.allowed_rotations(int(k))) % 360.0
+            if np.minimum(off, 360.0 - off).min() > ROTATION_TOLERANCE:
+                out.append(c)
     return out
 
 

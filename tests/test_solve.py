@@ -14,6 +14,7 @@ from hypothesis import strategies as st
 
 from hybridnest import load_instance, load_solution, solve
 from hybridnest.constants import VERIFY_TOLERANCE
+from hybridnest.errors import InputError
 from hybridnest.instance import instance_from_dict
 from hybridnest.layout import Layout, placed_rings
 from hybridnest.solution import make_solution
@@ -60,6 +61,29 @@ def test_warm_start_never_worse(small_kit, tmp_path):
     first = solve(inst, moves=40, workers=1, seed=0)
     again = solve(inst, moves=5, workers=1, seed=9, warm_start=first)
     assert again.occupancy >= first.occupancy - 1e-9
+
+
+def test_invalid_warm_start_is_one_line(small_kit, tmp_path):
+    """An overlapping warm start is bad input (the search would keep it as its best layout)."""
+    inst = load_instance(small_kit)
+    n = len(inst.copies)
+    stacked = tmp_path / "stacked.json"
+    stacked.write_text(make_solution(inst, Layout(np.zeros(n), np.zeros((n, 2)))).to_json())
+    r = run_cli("solve", small_kit, "--moves", 5, "--warm-start", stacked, "--out", tmp_path / "s.json")
+    assert r.returncode == 2 and len(r.stderr.strip().splitlines()) == 1, r.stderr
+    assert r.stderr.startswith(f"hybridnest: error: {stacked}: not a valid layout of this kit:")
+    with pytest.raises(InputError, match="not a valid layout"):
+        solve(inst, moves=5, workers=1, warm_start=make_solution(inst, Layout(np.zeros(n), np.zeros((n, 2)))))
+
+
+def test_verify_flags_a_rotation_the_item_does_not_allow():
+    inst = load_instance(EXAMPLES / "rot90.json")
+    sol = solve(inst, moves=20, workers=1)
+    assert inst.items[inst.copies[0]].rotations == (0.0, 90.0, 180.0, 270.0)
+    turned = sol.layout.copy()
+    turned.rotation[0] = (turned.rotation[0] + 45.0) % 360.0
+    assert any("not among its allowed rotations" in p for p in make_solution(inst, turned).problems())
+    assert not any("allowed rotations" in p for p in sol.problems())
 
 
 def test_verify_flags_overlap_and_misreport(small_kit, tmp_path):
