@@ -122,6 +122,17 @@ def _train_overrides(path: str | None) -> dict:
     return d
 
 
+def _make_folder(out: Path, flag: str) -> None:
+    """The folder `out` is written to, made if missing; a place that cannot be written is bad
+    input, told before any work."""
+    try:
+        out.parent.mkdir(parents=True, exist_ok=True)
+    except OSError as e:
+        raise InputError(f"{flag}: {out}: cannot make its folder: {e.strerror or e}") from None
+    if not os.access(out.parent, os.W_OK):
+        raise InputError(f"{flag}: {out}: its folder is not writable")
+
+
 def _cmd_solve(args) -> int:
     from .api import solve
     from .search.warmup import ensure_compiled, needs_compiling
@@ -150,7 +161,7 @@ def _cmd_solve(args) -> int:
     # warm before the reading, warm after it: only a cold cache is asked again and compiled
     compile_s = time.perf_counter() - read_from + ensure_compiled(progress.note) if cold else 0.0
     progress.t0 = command_started() + compile_s
-    out.parent.mkdir(parents=True, exist_ok=True)
+    _make_folder(out, "--out")
     stop = threading.Event()
     got = []
 
@@ -252,7 +263,7 @@ def _cmd_import(args) -> int:
     instance_from_dict(doc, str(out))   # the kit must pass the same checks as any instance
     from .solution import write_atomic
 
-    out.parent.mkdir(parents=True, exist_ok=True)
+    _make_folder(out, "-o")
     write_atomic(out, json.dumps(doc, indent=1))
     holes = sum(len(it.get("holes", [])) for it in doc["items"])
     print(f"{out}: {len(doc['items'])} boards ({holes} holes), quantity {args.quantity}, spacing {args.spacing:g} mm")
@@ -545,6 +556,10 @@ def main(argv: list[str] | None = None) -> int:
         return args.run(args)
     except InputError as e:
         print(f"hybridnest: error: {e}", file=sys.stderr)
+        return EXIT_INPUT
+    except OSError as e:   # a path given that cannot be read or written (a full disk too): one line
+        where = f"{e.filename}: " if e.filename else ""
+        print(f"hybridnest: error: {where}{e.strerror or e}", file=sys.stderr)
         return EXIT_INPUT
     except KeyboardInterrupt:
         return EXIT_SIGINT

@@ -9,6 +9,14 @@ import os
 
 DEFAULT_ROTATION_BINS = 720  # 0.5 degrees, the seed's resolution
 
+# The most copies a kit may hold: every copy is a row of the search's arrays (50,000 squares solve
+# in 7 s of a 5 s budget: the files and the verification outgrow the budget beyond that).
+MAX_COPIES = 100_000
+
+# The largest coordinate an outline may have (any unit): areas of larger ones overflow, and their
+# digits leave the geometry's tolerances none to work with.
+MAX_COORDINATE = 1e12
+
 # Polygon booleans run in Clipper2 (through manifold3d), which rounds coordinates to 1e-8:
 # lengths go in multiplied by CLIPPER_RANGE / length_scale, so a layout spans at most ~1e3 and
 # the rounding stays ~1e-11 of the length scale, far below the collision margin.

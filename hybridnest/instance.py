@@ -17,7 +17,7 @@ from typing import Any
 import numpy as np
 import shapely
 
-from .constants import DEFAULT_ROTATION_BINS
+from .constants import DEFAULT_ROTATION_BINS, MAX_COORDINATE, MAX_COPIES
 from .errors import InputError
 from .geometry import Ring, convex_hull, diameter, oriented, rotate, self_crossing, signed_area
 from .panel import Panel
@@ -148,6 +148,8 @@ def parse_ring(data: Any, where: str) -> Ring:
             _fail(f"{where} point {v}", f"expected [x, y], got {json.dumps(p)[:40]}")
         pts.append((_number(p[0], f"{where} point {v} x"), _number(p[1], f"{where} point {v} y")))
     ring = np.array(pts, dtype=np.float64).reshape(-1, 2)
+    if len(ring) and np.abs(ring).max() > MAX_COORDINATE:
+        _fail(where, f"a coordinate beyond ±{MAX_COORDINATE:g}")
     if len(ring) and np.array_equal(ring[0], ring[-1]):
         ring = ring[:-1]
     if len(ring):
@@ -291,8 +293,11 @@ def _parse_jagua(d: dict) -> Instance:
 
 
 def _check_fit(inst: Instance) -> None:
-    """An item that cannot fit the panel in any allowed rotation, or a kit larger than the
-    panel, is an input error (DESIGN §2), found before any search."""
+    """An item that cannot fit the panel in any allowed rotation, a kit larger than the panel,
+    or more copies than MAX_COPIES, is an input error (DESIGN §2), found before any search."""
+    copies = sum(it.quantity for it in inst.items)
+    if copies > MAX_COPIES:
+        _fail("items", f"{copies} copies in all, more than the {MAX_COPIES} hybridnest solves")
     room_w, room_h = inst.panel.room(inst.margin)
     if room_w <= 0 or room_h <= 0:
         _fail("margin", f"{inst.margin} leaves no room in the panel")

@@ -77,6 +77,8 @@ BAD = {
     "hole-outside": {"items": [{"outline": SQ, "holes": [[[20, 20], [30, 20], [30, 30]]]}]},
     "bad-quantity": {"items": [{"outline": SQ, "quantity": 0}]},
     "negative-spacing": {"spacing": -1, "items": [{"outline": SQ}]},
+    "huge-coordinate": {"items": [{"outline": [[0, 0], [1e300, 0], [1e300, 1e300]]}]},
+    "too-many-copies": {"items": [{"outline": SQ, "quantity": 10**9}]},
 }
 
 
@@ -116,9 +118,11 @@ def test_self_intersection_says_where():
 
 
 @pytest.mark.parametrize("argv", [["solve", "K", "--bogus"], ["solve", "K", "--budget", "soon"],
-                                  ["solve", "K", "--workers", "0"], ["frobnicate"]])
+                                  ["solve", "K", "--workers", "0"], ["frobnicate"],
+                                  ["solve", "K", "--out", "K/under-a-file.json"],
+                                  ["solve-many", "K", "--budget", "1s", "--out", "K/under-a-file"]])
 def test_bad_options_exit_2(small_kit, argv):
-    argv = [str(small_kit) if a == "K" else a for a in argv]
+    argv = [a.replace("K", str(small_kit), 1) if a.startswith("K") else a for a in argv]
     r = subprocess.run([sys.executable, "-m", "hybridnest", *argv], capture_output=True, text=True, timeout=120)
     assert r.returncode == 2 and len(r.stderr.strip().splitlines()) == 1, r.stderr
     assert r.stderr.startswith("hybridnest: error:")
