@@ -74,8 +74,10 @@ BOX_MEMO = 100_000
 # The verifier accepts a spacing shortfall of at most this (relative) amount: float round-off.
 VERIFY_TOLERANCE = 1e-9
 
-# A copy's rotation is one its item's list allows when it lies within this many degrees of one.
-ROTATION_TOLERANCE = 1e-6
+# A copy's rotation is one its item's list allows when it lies within this many degrees of one:
+# far below any step a list takes, far above the 3e-5 degrees a board read back from a KiCad
+# panel is off by (hybridnest/fit.py)
+ROTATION_TOLERANCE = 0.01
 
 # Occupancy values in reports are rounded to this many decimals.
 OCCUPANCY_DECIMALS = 6

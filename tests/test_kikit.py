@@ -61,6 +61,25 @@ def test_layout_plugin_round_trip(tmp_path, name):
     assert v.returncode == 0 and "valid" in v.stdout, v.stdout + v.stderr
 
 
+def test_quarter_turned_boards_read_back_at_their_allowed_rotations(tmp_path):
+    """A board read back from a panel is fitted to ~3e-5 degrees; a kit that allows quarter turns
+    only must still accept the quarter turns the plugin placed (rotation-step=90)."""
+    import json
+
+    panel = tmp_path / "panel.kicad_pcb"
+    r = kikit_panelize(BOARDS / "rounded_holes.kicad_pcb", panel,
+                       f"plugin; code: {PLUGIN}; arg: copies=6, budget=3s, seed=2, rotation-step=90; space: 2mm",
+                       "--tabs", "type: none", "--cuts", "type: none", "--framing", "type: none")
+    assert r.returncode == 0, r.stdout + r.stderr
+    kit = kit_of(tmp_path, ["rounded_holes"], 6, 2.0)
+    doc = json.loads(kit.read_text())
+    for item in doc["items"]:
+        item["rotations"] = [0, 90, 180, 270]
+    kit.write_text(json.dumps(doc))
+    v = hybridnest("verify", str(kit), str(panel))
+    assert v.returncode == 0 and "valid" in v.stdout, v.stdout + v.stderr
+
+
 def test_several_boards_in_one_panel(tmp_path):
     from kikit.panelize import Panel
 
