@@ -156,12 +156,12 @@ def _cmd_solve(args) -> int:
     out = Path(args.out) if args.out else Path(f"{inst.name}.solution.json")
     if out.suffix != ".json":
         raise InputError(f"--out: {out}: expected a .json file name")
+    _make_folder(out, "--out")
     if args.warm_start:
         load_solution(inst, args.warm_start)  # a malformed file is told before the compile note
     # warm before the reading, warm after it: only a cold cache is asked again and compiled
     compile_s = time.perf_counter() - read_from + ensure_compiled(progress.note) if cold else 0.0
     progress.t0 = command_started() + compile_s
-    _make_folder(out, "--out")
     stop = threading.Event()
     got = []
 

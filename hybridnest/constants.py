@@ -9,8 +9,8 @@ import os
 
 DEFAULT_ROTATION_BINS = 720  # 0.5 degrees, the seed's resolution
 
-# The most copies a kit may hold: every copy is a row of the search's arrays (50,000 squares solve
-# in 7 s of a 5 s budget: the files and the verification outgrow the budget beyond that).
+# The most copies a kit may hold, 250 times the largest kit benchmarked (400): every copy is a row
+# of the search's arrays, and 50,000 squares already took 7.3 s of a 5 s budget.
 MAX_COPIES = 100_000
 
 # The largest coordinate an outline may have (any unit): areas of larger ones overflow, and their
