@@ -13,12 +13,23 @@ import time
 from pathlib import Path
 
 from .budget import command_started, parse_budget
-from .errors import InputError
+from .errors import InputError, read_json
 
 EXIT_INVALID, EXIT_INPUT, EXIT_SIGINT, EXIT_SIGTERM = 1, 2, 130, 143
 # After `solve` returns, shutting the worker processes down and the interpreter's exit take
 # about this long (measured by scripts/bench_budget.py): `solve --budget B` asks for B minus it.
 EXIT_RESERVE_S = 0.4
+
+
+def _seed(text: str) -> int:
+    """A --seed: a whole number >= 0 (numpy's generators take no other)."""
+    try:
+        seed = int(text)
+    except ValueError:
+        seed = -1
+    if seed < 0:
+        raise argparse.ArgumentTypeError(f"expected a whole number >= 0, got {text!r}")
+    return seed
 
 
 class _Parser(argparse.ArgumentParser):
@@ -84,12 +95,6 @@ def _instance(args):
         raise InputError(f"--strip-height {args.strip_height:g}: {e}") from None
 
 
-def _read_config(path: str):
-    """The JSON a --config file holds; an unreadable file is an input error."""
-    try:
-        return json.loads(Path(path).read_text())
-    except (OSError, json.JSONDecodeError) as e:
-        raise InputError(f"{path}: cannot read the config: {e}") from None
 
 
 def _search_config(path: str | None):
@@ -98,7 +103,7 @@ def _search_config(path: str | None):
 
     if not path:
         return SearchConfig()
-    d = _read_config(path)
+    d = read_json(path)
     try:
         return SearchConfig.from_dict(d)
     except (TypeError, ValueError) as e:
@@ -113,7 +118,7 @@ def _train_overrides(path: str | None) -> dict:
 
     if not path:
         return {}
-    d = _read_config(path)
+    d = read_json(path)
     if not isinstance(d, dict):
         raise InputError(f"{path}: the config must be a JSON object of training arguments")
     unknown = sorted(set(d) - {f.name for f in fields(Args)})
@@ -432,7 +437,7 @@ def build_parser() -> argparse.ArgumentParser:
     s = sub.add_parser("solve", help="nest a kit, writing FILE.json and FILE.svg")
     s.add_argument("instance")
     s.add_argument("--budget", default="60s", help="wall-clock budget: 90s, 10m, 1h (default 60s)")
-    s.add_argument("--seed", type=int, default=0)
+    s.add_argument("--seed", type=_seed, default=0)
     s.add_argument("--workers", type=int, default=None, help="worker processes (default: all cores; below 3 s of budget, one in-process)")
     s.add_argument("--out", default=None, help="solution file (default <name>.solution.json)")
     s.add_argument("--warm-start", default=None, help="a solution JSON to start from")
@@ -470,7 +475,7 @@ def build_parser() -> argparse.ArgumentParser:
     sm.add_argument("--jobs", type=int, default=os.cpu_count() or 1, help="kits solved at once")
     sm.add_argument("--workers-per-kit", type=int, default=1)
     sm.add_argument("--scheduler", default=None, help="dask scheduler address (default: a local cluster)")
-    sm.add_argument("--seed", type=int, default=0)
+    sm.add_argument("--seed", type=_seed, default=0)
     sm.set_defaults(run=_cmd_solve_many)
     st = sub.add_parser("study", help="optuna study of how the budget is spent; writes the best --config")
     st.add_argument("paths", nargs="+", help="kit files or folders of them")
@@ -482,7 +487,7 @@ def build_parser() -> argparse.ArgumentParser:
     st.add_argument("--workers", type=int, default=2)
     st.add_argument("--policy", default=None, help="tune the policy's knobs too: a checkpoint or auto")
     st.add_argument("--config", default=None, help="the configuration to start from")
-    st.add_argument("--seed", type=int, default=0)
+    st.add_argument("--seed", type=_seed, default=0)
     st.add_argument("--out", default="study.json", help="the best configuration (for solve --config)")
     st.set_defaults(run=_cmd_study)
     im = sub.add_parser("import", help="board outlines from DXF, SVG, GeoJSON, WKT or KiCad .kicad_pcb into a kit")
@@ -508,7 +513,7 @@ def build_parser() -> argparse.ArgumentParser:
     t.add_argument("--instances", nargs="+", default=None, help="train on these kits instead of the dataset")
     t.add_argument("--envs", type=int, default=16, help="environments per rollout")
     t.add_argument("--env-workers", type=int, default=2, help="processes stepping the environments")
-    t.add_argument("--seed", type=int, default=0)
+    t.add_argument("--seed", type=_seed, default=0)
     t.add_argument("--time-limit", default=None, help="stop this call after the update that passes it (e.g. 2h)")
     t.add_argument("--snapshot-every", type=int, default=0, help="keep a policy snapshot every N updates")
     t.add_argument("--imitation", type=int, default=0,
@@ -534,7 +539,7 @@ def build_parser() -> argparse.ArgumentParser:
     te.add_argument("--improving-only", action="store_true",
                     help="only samples whose way back (ranking, lookahead: whose best candidate; elites: whose "
                          "best elite's search) lowers the cost")
-    te.add_argument("--seed", type=int, default=0)
+    te.add_argument("--seed", type=_seed, default=0)
     te.add_argument("--teacher-moves", type=int, default=None,
                     help="moves of the full search per kit whose best layout teaches (search, ranking, "
                          "lookahead, angles, elites, slices; default: search/teacher.py's SEARCH_TEACHER_MOVES, whose layouts "

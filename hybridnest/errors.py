@@ -1,4 +1,9 @@
-"""The one error type bad input raises; the CLI turns it into `hybridnest: error: ...`, exit 2."""
+"""The one error type bad input raises; the CLI turns it into `hybridnest: error: ...`, exit 2.
+Also the reading of a JSON input file, whose every failure is one."""
+
+import json
+from pathlib import Path
+from typing import Any
 
 
 class InputError(ValueError):
@@ -8,3 +13,18 @@ class InputError(ValueError):
 class SolutionMismatch(InputError):
     """A well-formed solution that does not fit its instance (unknown item, wrong number of
     copies): `verify` reports it as an invalid solution (exit 1), not as bad input."""
+
+
+def read_json(path: str | Path) -> Any:
+    """The JSON document in the file at `path`; a file that cannot be read, is no UTF-8 text or
+    no JSON is an InputError naming it."""
+    try:
+        text = Path(path).read_text(encoding="utf-8")
+    except OSError as e:
+        raise InputError(f"{path}: cannot read: {e.strerror or e}") from None
+    except UnicodeDecodeError:
+        raise InputError(f"{path}: not a UTF-8 text file") from None
+    try:
+        return json.loads(text)
+    except json.JSONDecodeError as e:
+        raise InputError(f"{path}: invalid JSON at line {e.lineno} column {e.colno}: {e.msg}") from None

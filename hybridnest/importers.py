@@ -182,7 +182,10 @@ def svg_loops(path: Path, tolerance: float) -> list[Ring]:
 
 # -- GeoJSON / WKT -------------------------------------------------------------------------
 def shapely_loops(path: Path) -> list[Ring]:
-    text = path.read_text()
+    try:
+        text = path.read_text(encoding="utf-8")
+    except UnicodeDecodeError:
+        raise InputError(f"{path}: not a UTF-8 text file") from None
     try:
         if path.suffix.lower() in (".geojson", ".json"):
             doc = json.loads(text)

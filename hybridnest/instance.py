@@ -18,7 +18,7 @@ import numpy as np
 import shapely
 
 from .constants import DEFAULT_ROTATION_BINS, MAX_COORDINATE, MAX_COPIES
-from .errors import InputError
+from .errors import InputError, read_json
 from .geometry import Ring, convex_hull, diameter, oriented, rotate, self_crossing, signed_area
 from .panel import Panel
 
@@ -351,14 +351,7 @@ def load_instance(path: str | Path | dict) -> Instance:
     if isinstance(path, dict):
         return instance_from_dict(path)
     path = Path(path)
-    try:
-        text = path.read_text()
-    except OSError as e:
-        raise InputError(f"{path}: cannot read: {e.strerror or e}") from None
-    try:
-        d = json.loads(text)
-    except json.JSONDecodeError as e:
-        raise InputError(f"{path}: invalid JSON at line {e.lineno} column {e.colno}: {e.msg}") from None
+    d = read_json(path)
     try:
         return instance_from_dict(d, str(path))
     except InputError as e:

@@ -15,7 +15,7 @@ from typing import Any
 import numpy as np
 
 from .constants import INDENTED_JSON_COPIES, OCCUPANCY_DECIMALS
-from .errors import InputError, SolutionMismatch
+from .errors import InputError, SolutionMismatch, read_json
 from .instance import Instance
 from .layout import Layout, bounding_box, normalized, occupancy, panel_dims
 
@@ -107,13 +107,7 @@ def solution_from_dict(inst: Instance, d: Any, where: str = "solution") -> Solut
 
 def load_solution(inst: Instance, path: str | Path) -> Solution:
     path = Path(path)
-    try:
-        d = json.loads(path.read_text())
-    except OSError as e:
-        raise InputError(f"{path}: cannot read: {e.strerror or e}") from None
-    except json.JSONDecodeError as e:
-        raise InputError(f"{path}: invalid JSON at line {e.lineno} column {e.colno}: {e.msg}") from None
-    return solution_from_dict(inst, d, str(path))
+    return solution_from_dict(inst, read_json(path), str(path))
 
 
 def check_solution_file(inst: Instance, path: str | Path) -> tuple[Solution | None, list[str]]:
@@ -124,7 +118,7 @@ def check_solution_file(inst: Instance, path: str | Path) -> tuple[Solution | No
         sol = load_solution(inst, path)
     except SolutionMismatch as e:
         return None, [str(e)]
-    raw = json.loads(Path(path).read_text())
+    raw = read_json(path)
     problems = [f"{path}: {p}" for p in sol.problems()]
     for key, value in (("width", sol.width), ("height", sol.height), ("occupancy", sol.occupancy)):
         if key in raw:

@@ -112,6 +112,17 @@ def test_bad_input_is_one_line_on_a_cold_kernel_cache(tmp_path):
     assert r.stderr.startswith(f"hybridnest: error: {p}:")
 
 
+@pytest.mark.parametrize("argv", [["solve", "B"], ["verify", "K", "B"], ["solve", "K", "--config", "B"],
+                                  ["import", "B", "-o", "OUT"]])
+def test_a_binary_file_is_one_line(small_kit, tmp_path, argv):
+    binary = tmp_path / "binary.json"
+    binary.write_bytes(bytes(range(128, 256)))
+    names = {"B": str(binary), "K": str(small_kit), "OUT": str(tmp_path / "kit.json")}
+    r = subprocess.run([sys.executable, "-m", "hybridnest", *(names.get(a, a) for a in argv)],
+                       capture_output=True, text=True, timeout=120)
+    assert r.returncode == 2 and r.stderr.strip() == f"hybridnest: error: {binary}: not a UTF-8 text file", r.stderr
+
+
 def test_self_intersection_says_where():
     with pytest.raises(InputError, match=r"item '0' outline: self-intersects: edge 0"):
         load_instance(BAD["self-intersection"])
@@ -120,7 +131,8 @@ def test_self_intersection_says_where():
 @pytest.mark.parametrize("argv", [["solve", "K", "--bogus"], ["solve", "K", "--budget", "soon"],
                                   ["solve", "K", "--workers", "0"], ["frobnicate"],
                                   ["solve", "K", "--out", "K/under-a-file.json"],
-                                  ["solve-many", "K", "--budget", "1s", "--out", "K/under-a-file"]])
+                                  ["solve-many", "K", "--budget", "1s", "--out", "K/under-a-file"],
+                                  ["solve", "K", "--seed", "-1"], ["solve", "K", "--config", "K"]])
 def test_bad_options_exit_2(small_kit, argv):
     argv = [a.replace("K", str(small_kit), 1) if a.startswith("K") else a for a in argv]
     r = subprocess.run([sys.executable, "-m", "hybridnest", *argv], capture_output=True, text=True, timeout=120)

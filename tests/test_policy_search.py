@@ -104,7 +104,8 @@ def test_config_round_trip_and_validation(tmp_path):
     cfg = SearchConfig(policy_episodes=8, policy_mix=0.25, policy_stage2="policy", policy_temperature=0.7)
     assert SearchConfig.from_dict(json.loads(json.dumps(cfg.to_dict()))) == cfg
     for bad in ({"policy_stage2": "x"}, {"policy_accept": "x"}, {"policy_mix": 2}, {"final_share": 1.5},
-                {"greedy_aspect": 0.5}, {"compress_moves": -1}, {"nope": 1}):
+                {"greedy_aspect": 0.5}, {"compress_moves": -1}, {"nope": 1}, {"pose_rotations": "3"},
+                {"episode_patience": 1.5}, {"compress_ratio": True}, {"policy": 3}):
         with pytest.raises(ValueError):
             SearchConfig.from_dict(bad)
 

@@ -2,11 +2,16 @@
 
 from __future__ import annotations
 
+import json
 from dataclasses import asdict, dataclass, fields
 from pathlib import Path
 
 # the separator's pose search takes its rotations' packs as a tuple of this length (one compiled kernel)
 POSE_ROTATIONS_MAX = 8
+
+# the JSON values a field of each annotated type takes (a whole number is a float too), and their name
+VALUE_TYPES = {"int": (int, "a whole number"), "float": ((int, float), "a number"), "str": (str, "a string"),
+               "str | None": ((str, type(None)), "a string or null")}
 
 
 @dataclass
@@ -101,6 +106,11 @@ class SearchConfig:
         unknown = sorted(set(d) - names)
         if unknown:
             raise ValueError(f"unknown search option {unknown[0]!r}")
+        types = {f.name: f.type for f in fields(cls)}
+        for name, value in d.items():
+            kinds, words = VALUE_TYPES[types[name]]
+            if isinstance(value, bool) or not isinstance(value, kinds):
+                raise ValueError(f"{name}: expected {words}, got {json.dumps(value)[:40]}")
         cfg = cls(**d)
         if cfg.policy_stage2 not in ("exact", "policy"):
             raise ValueError(f"policy_stage2 must be 'exact' or 'policy', got {cfg.policy_stage2!r}")
