@@ -23,13 +23,9 @@ EXIT_RESERVE_S = 0.4
 
 def _seed(text: str) -> int:
     """A --seed: a whole number >= 0 (numpy's generators take no other)."""
-    try:
-        seed = int(text)
-    except ValueError:
-        seed = -1
-    if seed < 0:
+    if not (text.isascii() and text.isdigit()):
         raise argparse.ArgumentTypeError(f"expected a whole number >= 0, got {text!r}")
-    return seed
+    return int(text)
 
 
 class _Parser(argparse.ArgumentParser):
@@ -93,8 +89,6 @@ def _instance(args):
         return with_panel(inst, Panel(height=args.strip_height))
     except InputError as e:
         raise InputError(f"--strip-height {args.strip_height:g}: {e}") from None
-
-
 
 
 def _search_config(path: str | None):
