@@ -77,9 +77,9 @@ def solve(instance: Instance | str | Path | dict, budget: float = 60.0, seed: in
     started = (time.monotonic() if started is None else started) + ensure_compiled(on_status)
     inst = instance if isinstance(instance, Instance) else load_instance(instance)
     if warm_start is not None:
-        where = str(warm_start) if isinstance(warm_start, (str, Path)) else "warm start"
+        where = "warm start"
         if isinstance(warm_start, (str, Path)):
-            warm_start = load_solution(inst, warm_start)
+            where, warm_start = str(warm_start), load_solution(inst, warm_start)
         _check_warm_start(inst, warm_start, where)
     cfg = config if isinstance(config, SearchConfig) else SearchConfig.from_dict(config or {})
     if policy is not None:

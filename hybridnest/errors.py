@@ -1,5 +1,5 @@
 """The one error type bad input raises; the CLI turns it into `hybridnest: error: ...`, exit 2.
-Also the reading of a JSON input file, whose every failure is one."""
+Also the reading of an input file (text, JSON), whose every failure is one."""
 
 import json
 from pathlib import Path
@@ -15,15 +15,21 @@ class SolutionMismatch(InputError):
     copies): `verify` reports it as an invalid solution (exit 1), not as bad input."""
 
 
-def read_json(path: str | Path) -> Any:
-    """The JSON document in the file at `path`; a file that cannot be read, is no UTF-8 text or
-    no JSON is an InputError naming it."""
+def read_text(path: str | Path) -> str:
+    """The text of the input file at `path`; one that cannot be read or is no UTF-8 text is an
+    InputError naming it."""
     try:
-        text = Path(path).read_text(encoding="utf-8")
+        return Path(path).read_text(encoding="utf-8")
     except OSError as e:
         raise InputError(f"{path}: cannot read: {e.strerror or e}") from None
     except UnicodeDecodeError:
         raise InputError(f"{path}: not a UTF-8 text file") from None
+
+
+def read_json(path: str | Path) -> Any:
+    """The JSON document in the input file at `path` (read_text); one that is no JSON is an
+    InputError naming it."""
+    text = read_text(path)
     try:
         return json.loads(text)
     except json.JSONDecodeError as e:

@@ -17,7 +17,7 @@ from pathlib import Path
 import numpy as np
 import shapely
 
-from .errors import InputError
+from .errors import InputError, read_text
 from .geometry import Ring, oriented, signed_area
 
 DEFAULT_TOLERANCE = 0.01        # mm, curve flattening
@@ -182,10 +182,7 @@ def svg_loops(path: Path, tolerance: float) -> list[Ring]:
 
 # -- GeoJSON / WKT -------------------------------------------------------------------------
 def shapely_loops(path: Path) -> list[Ring]:
-    try:
-        text = path.read_text(encoding="utf-8")
-    except UnicodeDecodeError:
-        raise InputError(f"{path}: not a UTF-8 text file") from None
+    text = read_text(path)
     try:
         if path.suffix.lower() in (".geojson", ".json"):
             doc = json.loads(text)

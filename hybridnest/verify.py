@@ -15,7 +15,7 @@ import numba
 import numpy as np
 
 from .constants import ROTATION_TOLERANCE, VERIFY_TOLERANCE
-from .geometry import _segments_cross, packed_rings, rotate
+from .geometry import _segments_cross, angle_gaps, packed_rings, rotate
 from .instance import Instance
 from .layout import Layout, copy_boxes, placed_rings
 from .panel import fits
@@ -284,10 +284,9 @@ def _disallowed_rotations(inst: Instance, layout: Layout) -> list[int]:
     is none of them (mod 360, within ROTATION_TOLERANCE degrees)."""
     out = []
     for c, k in enumerate(inst.copies):
-        if inst.items[k].rotations is not None:
-            off = (float(layout.rotation[c]) - inst.allowed_rotations(int(k))) % 360.0
-            if np.minimum(off, 360.0 - off).min() > ROTATION_TOLERANCE:
-                out.append(c)
+        rot = float(layout.rotation[c])
+        if inst.items[k].rotations is not None and angle_gaps(inst.allowed_rotations(k), rot).min() > ROTATION_TOLERANCE:
+            out.append(c)
     return out
 
 
